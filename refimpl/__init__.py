@@ -1,0 +1,18 @@
+"""refimpl: literate reference implementation of tangent vector field operators on triangle
+meshes, after the SIGGRAPH Asia 2015 course notes *Vector Field Processing on Triangle Meshes*.
+"""
+
+from .errors import *  # noqa: F401,F403  (the typed MeshError hierarchy is public API)
+from .errors import MeshError
+from .mesh import TriMesh
+
+__version__ = "0.1.0"
+
+__all__ = ["TriMesh", "MeshError", "__version__"]
+
+try:  # the scalar operators land with the codegen pipeline
+    from .scalar import cotan_laplacian, mass_matrix  # noqa: F401
+
+    __all__ += ["cotan_laplacian", "mass_matrix"]
+except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not exist yet
+    pass

@@ -1,0 +1,140 @@
+"""Typed errors raised when a mesh is not a valid input surface.
+
+Every error is a :class:`MeshError` (itself a :class:`ValueError`). Each carries
+
+* ``element``: which kind of element is at fault (``"vertex"``, ``"edge"``, ``"face"``, or
+  ``None`` when the whole array is malformed), and
+* ``indices``: an int64 array with the offending element indices (for edges: pairs of vertex
+  indices, shape (k, 2), since an invalid mesh has no canonical edge numbering yet).
+
+The message names the first few offenders so that a user can find them in a viewer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "MeshError",
+    "EmptyMeshError",
+    "ArrayShapeError",
+    "NonFiniteVertexError",
+    "FaceIndexError",
+    "RepeatedVertexFaceError",
+    "ZeroAreaFaceError",
+    "DuplicateFaceError",
+    "NonManifoldEdgeError",
+    "NonManifoldVertexError",
+    "UnreferencedVertexError",
+    "NonOrientableError",
+    "InconsistentOrientationError",
+]
+
+_SHOW = 8  # how many offenders a message lists before eliding
+
+
+class MeshError(ValueError):
+    """Base class: the input is not a valid oriented manifold triangle mesh."""
+
+    element: str | None = None
+
+    def __init__(self, message: str, indices=(), element: str | None = None):
+        self.indices = np.asarray(indices, dtype=np.int64)
+        if element is not None:
+            self.element = element
+        super().__init__(message)
+
+    @classmethod
+    def listing(cls, what: str, indices, element: str | None = None, detail: str = ""):
+        """Build an error whose message lists the offending ``indices`` (elided after a few)."""
+        idx = np.asarray(indices, dtype=np.int64)
+        n = len(idx)
+        if idx.ndim == 2:
+            shown = ", ".join(f"({a}, {b})" for a, b in idx[:_SHOW].tolist())
+        else:
+            shown = ", ".join(str(i) for i in idx[:_SHOW].tolist())
+        more = f", ... ({n - _SHOW} more)" if n > _SHOW else ""
+        kind = element if element is not None else cls.element
+        noun = {"vertex": "vertices", "edge": "edges", "face": "faces"}.get(kind, "elements")
+        msg = f"{n} {what}: {noun} {shown}{more}"
+        if detail:
+            msg += f". {detail}"
+        return cls(msg, idx, element)
+
+
+class EmptyMeshError(MeshError):
+    """The mesh has no vertices or no faces."""
+
+
+class ArrayShapeError(MeshError):
+    """``V`` is not (nV, 3) real, or ``F`` is not (nF, 3) integer."""
+
+
+class NonFiniteVertexError(MeshError):
+    """A vertex coordinate is NaN or infinite."""
+
+    element = "vertex"
+
+
+class FaceIndexError(MeshError):
+    """A face refers to a vertex index that is negative or >= nV."""
+
+    element = "face"
+
+
+class RepeatedVertexFaceError(MeshError):
+    """A face uses the same vertex twice (a topologically degenerate triangle)."""
+
+    element = "face"
+
+
+class ZeroAreaFaceError(MeshError):
+    """A face has zero area (collinear or coincident corners) up to rounding."""
+
+    element = "face"
+
+
+class DuplicateFaceError(MeshError):
+    """Two faces use the same three vertices (in any order)."""
+
+    element = "face"
+
+
+class NonManifoldEdgeError(MeshError):
+    """An edge is shared by more than two faces. ``indices`` holds vertex pairs (k, 2)."""
+
+    element = "edge"
+
+
+class NonManifoldVertexError(MeshError):
+    """A vertex whose incident faces form more than one fan (a pinch point)."""
+
+    element = "vertex"
+
+
+class UnreferencedVertexError(MeshError):
+    """A vertex used by no face. Pass ``remove_unreferenced=True`` to drop such vertices."""
+
+    element = "vertex"
+
+
+class NonOrientableError(MeshError):
+    """A connected component admits no consistent orientation (e.g. a Moebius strip).
+
+    ``indices`` holds the faces of the non-orientable components.
+    """
+
+    element = "face"
+
+
+class InconsistentOrientationError(MeshError):
+    """Orientable, but some adjacent faces disagree on orientation.
+
+    ``indices`` holds the interior edges (vertex pairs, shape (k, 2)) that both neighbouring
+    faces traverse in the same direction; ``faces_to_flip`` holds the smallest set of faces
+    whose reversal fixes the orientation (what ``repair_orientation=True`` would flip).
+    """
+
+    element = "edge"
+
+    faces_to_flip: np.ndarray = np.empty(0, dtype=np.int64)

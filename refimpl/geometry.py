@@ -1,0 +1,161 @@
+"""Metric and embedding quantities of a triangle mesh: pure functions of ``V``, ``F`` and
+topology arrays.
+
+Quantities that depend only on the metric are also offered from squared edge lengths
+(``*_from_lengths``), so that they can be checked on intrinsic input and against the embedded
+route. Units: lengths in the units of ``V``, areas in those units squared, angles in radians.
+
+Per-corner arrays are (nF, 3): entry ``[f, k]`` belongs to corner ``k`` of face ``f``. Per
+local-edge arrays are (nF, 3) too: entry ``[f, k]`` belongs to the edge opposite corner ``k``
+(see :mod:`refimpl.topology`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .topology import NEXT, PREV
+
+__all__ = [
+    "corner_vectors",
+    "face_area_vectors",
+    "face_areas",
+    "face_normals",
+    "local_edge_lengths_squared",
+    "corner_angles",
+    "corner_angles_from_lengths",
+    "cotangents",
+    "cotangents_from_lengths",
+    "face_areas_from_lengths",
+    "vertex_normals",
+    "barycentric_areas",
+    "voronoi_areas",
+    "angle_defects",
+    "face_frames",
+    "vertex_frames",
+]
+
+
+def corner_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3, 3): local edge vectors; ``[f, k]`` = p[F[f,k+2]] - p[F[f,k+1]] (edge opposite k,
+    in the face's traversal direction)."""
+    P = V[F]
+    return P[:, PREV] - P[:, NEXT]
+
+
+def face_area_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3): (p1 - p0) x (p2 - p0), twice the area times the unit normal (CCW faces point out)."""
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    return np.cross(p1 - p0, p2 - p0)
+
+
+def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF,): triangle areas |t|."""
+    return 0.5 * np.linalg.norm(face_area_vectors(V, F), axis=1)
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3): unit normals, right-handed with the face's vertex order."""
+    n = face_area_vectors(V, F)
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def local_edge_lengths_squared(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3): squared length of the edge opposite each corner."""
+    e = corner_vectors(V, F)
+    return np.einsum("fki,fki->fk", e, e)
+
+
+def corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3): interior angle at each corner, in (0, pi). Uses atan2(|a x b|, a.b), which
+    stays accurate for angles near 0 and pi where arccos does not."""
+    P = V[F]
+    a = P[:, NEXT] - P
+    b = P[:, PREV] - P
+    cross = np.linalg.norm(np.cross(a, b), axis=2)
+    dot = np.einsum("fki,fki->fk", a, b)
+    return np.arctan2(cross, dot)
+
+
+def cotangents(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(nF, 3): cot of the angle at each corner = a.b / |a x b|. It weighs the opposite edge
+    in the cotan Laplacian (notes Part I Eq. 11)."""
+    P = V[F]
+    a = P[:, NEXT] - P
+    b = P[:, PREV] - P
+    double_area = np.linalg.norm(face_area_vectors(V, F), axis=1)
+    return np.einsum("fki,fki->fk", a, b) / double_area[:, None]
+
+
+def face_areas_from_lengths(l2: np.ndarray) -> np.ndarray:
+    """(nF,): areas from squared edge lengths (nF, 3), by the stable form of Heron's formula
+    16 A^2 = 2(a b + b c + c a) - (a^2 + b^2 + c^2) in squared lengths a, b, c."""
+    a, b, c = l2[:, 0], l2[:, 1], l2[:, 2]
+    sixteen_a2 = 2.0 * (a * b + b * c + c * a) - (a * a + b * b + c * c)
+    return 0.25 * np.sqrt(np.maximum(sixteen_a2, 0.0))
+
+
+def cotangents_from_lengths(l2: np.ndarray) -> np.ndarray:
+    """(nF, 3): cot of the angle at corner k from squared lengths: (l_{k+1}^2 + l_{k+2}^2 -
+    l_k^2) / (4 A) (law of cosines over twice the area)."""
+    area = face_areas_from_lengths(l2)
+    return (l2[:, NEXT] + l2[:, PREV] - l2) / (4.0 * area[:, None])
+
+
+def corner_angles_from_lengths(l2: np.ndarray) -> np.ndarray:
+    """(nF, 3): corner angles from squared lengths, atan2(4A, l_{k+1}^2 + l_{k+2}^2 - l_k^2)."""
+    area = face_areas_from_lengths(l2)
+    return np.arctan2(4.0 * area[:, None], l2[:, NEXT] + l2[:, PREV] - l2)
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray, angles: np.ndarray, normals: np.ndarray):
+    """(nV, 3): unit vertex normals, the incident face normals weighted by corner angle
+    (Thürrner and Wüthrich 1998): unlike area weights, independent of how a fan is split."""
+    acc = np.zeros((len(V), 3))
+    w = angles[:, :, None] * normals[:, None, :]
+    for axis in range(3):  # three scatter-adds, one per coordinate, not a loop over elements
+        acc[:, axis] = np.bincount(F.ravel(), weights=w[:, :, axis].ravel(), minlength=len(V))
+    return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+
+
+def barycentric_areas(F: np.ndarray, areas: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(nV,): one third of the incident face areas (the lumped a_i of the notes' Notations)."""
+    return np.bincount(F.ravel(), weights=np.repeat(areas / 3.0, 3), minlength=n_vertices)
+
+
+def voronoi_areas(F: np.ndarray, l2: np.ndarray, cot: np.ndarray, n_vertices: int):
+    """(nV,): signed circumcentric dual areas, sum over faces of (|e|^2 cot(opposite))/8 for the
+    two face edges at the vertex. Equals the Voronoi cell area on Delaunay meshes and can be
+    negative near obtuse triangles; it is the diagonal DEC Hodge star on 0-forms."""
+    w = l2 * cot / 8.0  # per local edge: its half of the circumcentric kite, per endpoint
+    per_corner = w[:, NEXT] + w[:, PREV]  # corner k touches local edges k+1 and k+2
+    return np.bincount(F.ravel(), weights=per_corner.ravel(), minlength=n_vertices)
+
+
+def angle_defects(F: np.ndarray, angles: np.ndarray, is_boundary_vertex: np.ndarray):
+    """(nV,): discrete Gaussian curvature (integrated). Interior: 2 pi - sum of corner angles.
+    Boundary: pi - sum of corner angles (the turning angle of the boundary polygon, i.e. the
+    integrated geodesic curvature). With this convention sum(defects) = 2 pi chi exactly
+    (Gauss-Bonnet with boundary)."""
+    total = np.bincount(F.ravel(), weights=angles.ravel(), minlength=len(is_boundary_vertex))
+    return np.where(is_boundary_vertex, np.pi, 2.0 * np.pi) - total
+
+
+def face_frames(V: np.ndarray, F: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(nF, 2, 3): orthonormal tangent frame per face. e1 points along the face's first edge
+    p[F[f,1]] - p[F[f,0]]; e2 = n x e1 (so (e1, e2, n) is right-handed and J e1 = e2)."""
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(normals, e1)
+    return np.stack([e1, e2], axis=1)
+
+
+def vertex_frames(V: np.ndarray, normals: np.ndarray, ring_offsets, ring_vertices):
+    """(nV, 2, 3): orthonormal tangent frame per vertex. e1 is the first one-ring edge
+    p[ring[0]] - p[v] projected onto the plane orthogonal to the vertex normal; e2 = n x e1."""
+    first = ring_vertices[ring_offsets[:-1]]
+    d = V[first] - V
+    d -= np.einsum("vi,vi->v", d, normals)[:, None] * normals
+    e1 = d / np.linalg.norm(d, axis=1, keepdims=True)
+    e2 = np.cross(normals, e1)
+    return np.stack([e1, e2], axis=1)

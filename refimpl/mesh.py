@@ -1,0 +1,322 @@
+"""``TriMesh``: a validated, immutable triangle mesh with cached topology and geometry.
+
+The class is a facade: every derived quantity is a cached property that calls a pure function
+of :mod:`refimpl.topology` (face array only) or :mod:`refimpl.geometry` (positions too), so the
+functions can be used and tested on their own. Arrays handed out are read-only; a changed mesh
+is a new ``TriMesh`` (see :meth:`TriMesh.with_vertices`), which is why no cache ever needs
+invalidating.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from os import PathLike
+
+import numpy as np
+
+from . import geometry as G
+from . import topology as T
+from .validation import validate
+
+__all__ = ["TriMesh"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+class TriMesh:
+    """An oriented 2-manifold triangle mesh, possibly with boundary and several components.
+
+    Parameters
+    ----------
+    V : (nV, 3) array_like of float
+        Vertex positions (copied to float64).
+    F : (nF, 3) array_like of int
+        Faces as vertex indices, counter-clockwise seen from outside (copied to int64).
+    repair_orientation : bool
+        If the mesh is orientable but some faces disagree with their neighbours, reverse the
+        smallest set of faces that makes it consistent (per component, the larger class keeps
+        its orientation) instead of raising. ``flipped_faces`` lists them.
+    remove_unreferenced : bool
+        Drop vertices used by no face instead of raising; ``vertex_map`` maps input vertex
+        indices to new ones (-1 for dropped vertices).
+
+    Raises
+    ------
+    refimpl.MeshError
+        A subclass naming the defect and the offending elements (see :mod:`refimpl.errors`).
+
+    Notes
+    -----
+    Conventions are those of :mod:`refimpl.topology` (edges, local numbering, signs) and of
+    :mod:`refimpl.geometry`; chapter ``00_conventions`` explains them with pictures.
+    """
+
+    def __init__(self, V, F, *, repair_orientation: bool = False,
+                 remove_unreferenced: bool = False):
+        checked = validate(V, F, repair_orientation=repair_orientation,
+                           remove_unreferenced=remove_unreferenced)
+        d = self.__dict__
+        d["V"] = _frozen(checked.V)
+        d["F"] = _frozen(checked.F)
+        d["_incidence"] = checked.incidence
+        d["vertex_map"] = _frozen(checked.vertex_map)
+        d["flipped_faces"] = _frozen(checked.flipped_faces)
+        for a in (checked.incidence.edges, checked.incidence.face_edges,
+                  checked.incidence.face_edge_signs, checked.incidence.edge_face_count):
+            _frozen(a)
+
+    @classmethod
+    def from_file(cls, path: str | PathLike, **kwargs) -> "TriMesh":
+        """Read OBJ, OFF, PLY or STL (see :func:`refimpl.io.read_mesh`) and validate."""
+        from .io import read_mesh
+
+        V, F = read_mesh(path)
+        return cls(V, F, **kwargs)
+
+    def with_vertices(self, V) -> "TriMesh":
+        """A new mesh with the same faces and new positions (validated again)."""
+        return TriMesh(V, self.F)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"TriMesh is immutable; cannot set {name!r}")
+
+    def __delattr__(self, name):
+        raise AttributeError(f"TriMesh is immutable; cannot delete {name!r}")
+
+    def __repr__(self) -> str:
+        return (f"TriMesh(nV={self.n_vertices}, nE={self.n_edges}, nF={self.n_faces}, "
+                f"chi={self.euler_characteristic}, genus={self.genus}, "
+                f"boundary_loops={self.n_boundary_loops}, components={self.n_components})")
+
+    # ---------------------------------------------------------------- sizes
+    @property
+    def n_vertices(self) -> int:
+        return len(self.V)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.F)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self._incidence.edges)
+
+    # ---------------------------------------------------------------- topology
+    @property
+    def edges(self) -> np.ndarray:
+        """(nE, 2) int64: canonical edges (i, j), i < j, sorted lexicographically."""
+        return self._incidence.edges
+
+    @property
+    def face_edges(self) -> np.ndarray:
+        """(nF, 3) int64: global index of local edge k (the edge opposite corner k)."""
+        return self._incidence.face_edges
+
+    @property
+    def face_edge_signs(self) -> np.ndarray:
+        """(nF, 3) float64: +1 if face f traverses local edge k from low to high vertex index."""
+        return self._incidence.face_edge_signs
+
+    @cached_property
+    def _edge_faces_local(self):
+        table, local = T.edge_faces_table(self.face_edges, self.face_edge_signs, self.n_edges)
+        return _frozen(table), _frozen(local)
+
+    @property
+    def edge_faces(self) -> np.ndarray:
+        """(nE, 2) int64: (face traversing the edge low->high, face traversing it high->low);
+        -1 where the edge is on the boundary. Column 0 is the face to the left of the edge
+        oriented low->high, seen from outside."""
+        return self._edge_faces_local[0]
+
+    @property
+    def edge_local_index(self) -> np.ndarray:
+        """(nE, 2) int64: local index k of the edge within each face of ``edge_faces``."""
+        return self._edge_faces_local[1]
+
+    @cached_property
+    def is_boundary_edge(self) -> np.ndarray:
+        """(nE,) bool: edges with exactly one incident face."""
+        return _frozen(self._incidence.edge_face_count == 1)
+
+    @cached_property
+    def is_boundary_vertex(self) -> np.ndarray:
+        """(nV,) bool: vertices on a boundary edge."""
+        mask = np.zeros(self.n_vertices, dtype=bool)
+        mask[self.edges[self.is_boundary_edge].ravel()] = True
+        return _frozen(mask)
+
+    @cached_property
+    def boundary_loops(self) -> tuple:
+        """Ordered boundary loops: a tuple of int64 vertex arrays, each running the way its
+        faces traverse it (the surface lies to the left), starting at its smallest vertex."""
+        he = T.boundary_halfedges(self.F, self._incidence.edge_face_count, self.face_edges)
+        return tuple(_frozen(loop) for loop in T.boundary_loops(he, self.n_vertices))
+
+    @property
+    def n_boundary_loops(self) -> int:
+        return len(self.boundary_loops)
+
+    @cached_property
+    def _components(self):
+        n, label = T.face_adjacency_components(self.face_edges, self.n_edges)
+        return n, _frozen(label)
+
+    @property
+    def n_components(self) -> int:
+        """Number of connected components (edge-connected = vertex-connected on a manifold)."""
+        return self._components[0]
+
+    @property
+    def face_components(self) -> np.ndarray:
+        """(nF,) int64: component label of every face, 0..n_components-1."""
+        return self._components[1]
+
+    @cached_property
+    def vertex_components(self) -> np.ndarray:
+        """(nV,) int64: component label of every vertex."""
+        label = np.empty(self.n_vertices, dtype=np.int64)
+        label[self.F.ravel()] = np.repeat(self.face_components, 3)
+        return _frozen(label)
+
+    @cached_property
+    def euler_characteristic(self) -> int:
+        """chi = nV - nE + nF."""
+        return int(self.n_vertices - self.n_edges + self.n_faces)
+
+    @cached_property
+    def component_euler_characteristic(self) -> np.ndarray:
+        """(n_components,) int64: chi of every component."""
+        n = self.n_components
+        v = np.bincount(self.vertex_components, minlength=n)
+        e = np.bincount(self.vertex_components[self.edges[:, 0]], minlength=n)
+        f = np.bincount(self.face_components, minlength=n)
+        return _frozen((v - e + f).astype(np.int64))
+
+    @cached_property
+    def component_boundary_loops(self) -> np.ndarray:
+        """(n_components,) int64: number of boundary loops of every component."""
+        firsts = np.array([loop[0] for loop in self.boundary_loops], dtype=np.int64)
+        return _frozen(np.bincount(self.vertex_components[firsts],
+                                   minlength=self.n_components).astype(np.int64))
+
+    @cached_property
+    def component_genus(self) -> np.ndarray:
+        """(n_components,) int64: g_c = (2 - chi_c - b_c) / 2 for each component."""
+        twice = 2 - self.component_euler_characteristic - self.component_boundary_loops
+        return _frozen(twice // 2)
+
+    @property
+    def genus(self) -> int:
+        """Total genus: the sum of the components' genera."""
+        return int(self.component_genus.sum())
+
+    @cached_property
+    def next_corner_ccw(self) -> np.ndarray:
+        """(3 nF,) int64: for corner c = 3 f + k, the next corner CCW around the same vertex
+        (-1 where the fan ends at the boundary)."""
+        return _frozen(T.corner_next_ccw(self.face_edges, self.edge_faces, self.edge_local_index))
+
+    @cached_property
+    def _one_rings(self):
+        arrays = T.one_rings(self.F, self.next_corner_ccw, self.n_vertices)
+        return tuple(_frozen(a) for a in arrays)
+
+    @property
+    def one_ring_offsets(self) -> np.ndarray:
+        """(nV + 1,) int64: ring of v is ``one_ring_vertices[offsets[v]:offsets[v+1]]``."""
+        return self._one_rings[0]
+
+    @property
+    def one_ring_vertices(self) -> np.ndarray:
+        """Neighbours of every vertex, CCW seen from outside (boundary rings start at the
+        neighbour across the outgoing boundary edge and end at the incoming one)."""
+        return self._one_rings[1]
+
+    @property
+    def one_ring_faces(self) -> np.ndarray:
+        """Aligned with ``one_ring_vertices``: the face between neighbour i and i+1; -1 in the
+        last slot of a boundary ring."""
+        return self._one_rings[2]
+
+    def one_ring(self, v: int) -> np.ndarray:
+        """CCW neighbours of vertex ``v`` (convenience accessor for one vertex)."""
+        o = self.one_ring_offsets
+        return self.one_ring_vertices[o[v]:o[v + 1]]
+
+    # ---------------------------------------------------------------- geometry
+    @cached_property
+    def edge_vectors(self) -> np.ndarray:
+        """(nE, 3): p_j - p_i for edge (i, j)."""
+        return _frozen(self.V[self.edges[:, 1]] - self.V[self.edges[:, 0]])
+
+    @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        """(nE,): |e|."""
+        return _frozen(np.linalg.norm(self.edge_vectors, axis=1))
+
+    @cached_property
+    def mean_edge_length(self) -> float:
+        """Mean edge length, the mesh size h reported by refinement families."""
+        return float(self.edge_lengths.mean())
+
+    @cached_property
+    def local_edge_lengths_squared(self) -> np.ndarray:
+        """(nF, 3): squared length of the edge opposite each corner."""
+        return _frozen(G.local_edge_lengths_squared(self.V, self.F))
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        """(nF,): |t|."""
+        return _frozen(G.face_areas(self.V, self.F))
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """(nF, 3): unit normals (outward for CCW faces)."""
+        return _frozen(G.face_normals(self.V, self.F))
+
+    @cached_property
+    def corner_angles(self) -> np.ndarray:
+        """(nF, 3): angle at each corner (radians)."""
+        return _frozen(G.corner_angles(self.V, self.F))
+
+    @cached_property
+    def cotangents(self) -> np.ndarray:
+        """(nF, 3): cot of each corner angle; weighs the opposite local edge."""
+        return _frozen(G.cotangents(self.V, self.F))
+
+    @cached_property
+    def vertex_normals(self) -> np.ndarray:
+        """(nV, 3): unit, angle-weighted vertex normals."""
+        return _frozen(G.vertex_normals(self.V, self.F, self.corner_angles, self.face_normals))
+
+    @cached_property
+    def barycentric_areas(self) -> np.ndarray:
+        """(nV,): one third of the one-ring area (the notes' a_i)."""
+        return _frozen(G.barycentric_areas(self.F, self.face_areas, self.n_vertices))
+
+    @cached_property
+    def voronoi_areas(self) -> np.ndarray:
+        """(nV,): signed circumcentric dual areas (DEC star0); negative possible if obtuse."""
+        return _frozen(G.voronoi_areas(self.F, self.local_edge_lengths_squared,
+                                       self.cotangents, self.n_vertices))
+
+    @cached_property
+    def angle_defects(self) -> np.ndarray:
+        """(nV,): 2 pi - sum(theta) inside, pi - sum(theta) on the boundary; sums to 2 pi chi."""
+        return _frozen(G.angle_defects(self.F, self.corner_angles, self.is_boundary_vertex))
+
+    @cached_property
+    def face_frames(self) -> np.ndarray:
+        """(nF, 2, 3): (e1, e2) per face, e1 along p[F[f,1]] - p[F[f,0]], e2 = n x e1."""
+        return _frozen(G.face_frames(self.V, self.F, self.face_normals))
+
+    @cached_property
+    def vertex_frames(self) -> np.ndarray:
+        """(nV, 2, 3): (e1, e2) per vertex, e1 along the first one-ring edge projected onto
+        the tangent plane of ``vertex_normals``, e2 = n x e1."""
+        return _frozen(G.vertex_frames(self.V, self.vertex_normals, self.one_ring_offsets,
+                                       self.one_ring_vertices))

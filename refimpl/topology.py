@@ -1,0 +1,312 @@
+"""Combinatorial structure of a triangle mesh: pure functions of the face array ``F``.
+
+Nothing here looks at vertex positions (that is :mod:`refimpl.geometry`). All functions are
+vectorized: the only loops run over O(log n) pointer-doubling rounds, never over elements.
+
+Conventions (frozen in ``chapters/00_conventions.py`` and tested literally in
+``tests/test_conventions.py``):
+
+* Edges are canonical vertex pairs ``(i, j)`` with ``i < j``, rows sorted lexicographically.
+* Local edge ``k`` of face ``f`` is the edge *opposite* corner ``k``; the face traverses it from
+  ``F[f, (k+1) % 3]`` to ``F[f, (k+2) % 3]``.
+* ``face_edge_signs[f, k]`` is +1 when that traversal runs from ``edges[e, 0]`` to
+  ``edges[e, 1]`` (low to high index), else -1. This is the incidence matrix d1 of DEC.
+* ``edge_faces[e] = (left, right)``: the face traversing ``e`` low->high (sign +1), and the one
+  traversing it high->low (sign -1); -1 where there is none (boundary).
+* A corner ``c = 3 f + k`` is the pair (face f, local vertex k).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+__all__ = [
+    "EdgeIncidence",
+    "edge_incidence",
+    "face_adjacency_components",
+    "vertex_fan_count",
+    "orientation_double_cover",
+    "corner_next_ccw",
+    "one_rings",
+    "boundary_halfedges",
+    "boundary_loops",
+    "order_lists",
+]
+
+# Local edge k runs from corner NEXT[k] to corner PREV[k].
+NEXT = np.array([1, 2, 0])
+PREV = np.array([2, 0, 1])
+
+
+@dataclass(frozen=True)
+class EdgeIncidence:
+    """Canonical edges and their incidence with faces (valid for any face soup).
+
+    ``edges`` (nE, 2) int64, ``face_edges`` (nF, 3) int64, ``face_edge_signs`` (nF, 3) float64,
+    ``edge_face_count`` (nE,) int64: number of faces using each edge.
+    """
+
+    edges: np.ndarray
+    face_edges: np.ndarray
+    face_edge_signs: np.ndarray
+    edge_face_count: np.ndarray
+
+
+def edge_incidence(F: np.ndarray, n_vertices: int) -> EdgeIncidence:
+    """Number the undirected edges of ``F`` canonically and record face-edge incidence.
+
+    Edge ``e`` is the e-th pair ``(i, j)``, ``i < j``, in lexicographic order. Cost: one sort of
+    the 3 nF half-edge keys ``i * nV + j``.
+    """
+    tail = F[:, NEXT].ravel()
+    head = F[:, PREV].ravel()
+    lo = np.minimum(tail, head)
+    hi = np.maximum(tail, head)
+    key = lo * np.int64(n_vertices) + hi
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    first = np.empty(len(key), dtype=bool)
+    first[:1] = True
+    np.not_equal(sorted_key[1:], sorted_key[:-1], out=first[1:])
+    edge_of_sorted = np.cumsum(first) - 1
+    face_edges = np.empty(len(key), dtype=np.int64)
+    face_edges[order] = edge_of_sorted
+    uniq = sorted_key[first]
+    edges = np.stack([uniq // n_vertices, uniq % n_vertices], axis=1)
+    signs = np.where(tail < head, 1.0, -1.0)
+    count = np.diff(np.flatnonzero(np.append(first, True)))
+    return EdgeIncidence(
+        edges=edges,
+        face_edges=face_edges.reshape(-1, 3),
+        face_edge_signs=signs.reshape(-1, 3),
+        edge_face_count=count.astype(np.int64),
+    )
+
+
+def _edge_pairs(face_edges: np.ndarray, n_edges: int):
+    """For every edge used by exactly two faces: the two half-edge slots (3 f + k) using it.
+
+    Returns (edge ids, slot_a, slot_b) with slot_a < slot_b. Edges used once or more than twice
+    are left out (callers validate manifoldness first).
+    """
+    fe = face_edges.ravel()
+    order = np.argsort(fe, kind="stable")
+    count = np.bincount(fe, minlength=n_edges)
+    starts = np.concatenate([[0], np.cumsum(count)[:-1]])
+    two = np.flatnonzero(count == 2)
+    a = order[starts[two]]
+    b = order[starts[two] + 1]
+    return two, a, b
+
+
+def edge_faces_table(face_edges: np.ndarray, face_edge_signs: np.ndarray, n_edges: int):
+    """(nE, 2) int64: the face traversing each edge low->high, and high->low (-1 if none).
+
+    Also returns the matching local edge index within each face, (nE, 2), -1 if none. Assumes
+    a consistently oriented manifold: each edge has at most one face of each sign.
+    """
+    slots = np.arange(face_edges.size)
+    col = (face_edge_signs.ravel() < 0).astype(np.int64)
+    table = np.full((n_edges, 2), -1, dtype=np.int64)
+    local = np.full((n_edges, 2), -1, dtype=np.int64)
+    table[face_edges.ravel(), col] = slots // 3
+    local[face_edges.ravel(), col] = slots % 3
+    return table, local
+
+
+def face_adjacency_components(face_edges: np.ndarray, n_edges: int):
+    """Edge-connected components of faces: (n_components, label per face)."""
+    n_faces = len(face_edges)
+    _, a, b = _edge_pairs(face_edges, n_edges)
+    graph = sp.coo_matrix(
+        (np.ones(len(a), dtype=np.int8), (a // 3, b // 3)), shape=(n_faces, n_faces)
+    )
+    return connected_components(graph, directed=False)
+
+
+def vertex_fan_count(F: np.ndarray, face_edges: np.ndarray, n_edges: int, n_vertices: int):
+    """Number of fans (maximal edge-connected groups of incident faces) at every vertex.
+
+    A manifold vertex has exactly one; a pinch point has more; an unreferenced vertex has none.
+    Works for any orientation: corners at the same vertex are linked across each interior edge
+    by matching vertex ids, not directions. Assumes every edge has at most two faces.
+    """
+    _, a, b = _edge_pairs(face_edges, n_edges)
+    fa, ka = np.divmod(a, 3)
+    fb, kb = np.divmod(b, 3)
+    rows, cols = [], []
+    for end in (NEXT, PREV):
+        # The corner of face fa at one end of the shared edge, and the corner of fb at the
+        # same vertex (which is either of fb's two edge ends).
+        ca = 3 * fa + end[ka]
+        v = F[fa, end[ka]]
+        kb_same = np.where(F[fb, NEXT[kb]] == v, NEXT[kb], PREV[kb])
+        rows.append(ca)
+        cols.append(3 * fb + kb_same)
+    n_corners = F.size
+    graph = sp.coo_matrix(
+        (np.ones(2 * len(a), dtype=np.int8), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(n_corners, n_corners),
+    )
+    _, label = connected_components(graph, directed=False)
+    pairs = np.unique(F.ravel() * np.int64(n_corners) + label)
+    return np.bincount(pairs // n_corners, minlength=n_vertices)
+
+
+def orientation_double_cover(face_edges: np.ndarray, face_edge_signs: np.ndarray, n_edges: int):
+    """Solve for a consistent orientation through the orientation double cover.
+
+    Node ``f`` stands for face f as stored, node ``f + nF`` for it reversed. Two faces sharing
+    an edge are consistent when they traverse it in opposite directions; the cover links the
+    states that agree. A component is orientable iff ``f`` and ``f + nF`` fall in different
+    components of the cover.
+
+    Returns ``(non_orientable_faces, flip, inconsistent_edges)``: faces of non-orientable
+    components; a boolean per face, True for the faces to reverse (the smaller side of each
+    component, so a mesh with two stray faces flips two, not the rest); and the ids of
+    interior edges whose two faces traverse them the same way.
+    """
+    n_faces = len(face_edges)
+    e, a, b = _edge_pairs(face_edges, n_edges)
+    sa = face_edge_signs.ravel()[a]
+    sb = face_edge_signs.ravel()[b]
+    fa, fb = a // 3, b // 3
+    same = sa == sb  # both traverse the edge the same way: one must be reversed
+    # consistent pair: (fa, +) ~ (fb, +) and (fa, -) ~ (fb, -); otherwise cross-link.
+    u = np.concatenate([fa, fa + n_faces])
+    v = np.concatenate([np.where(same, fb + n_faces, fb), np.where(same, fb, fb + n_faces)])
+    graph = sp.coo_matrix(
+        (np.ones(len(u), dtype=np.int8), (u, v)), shape=(2 * n_faces, 2 * n_faces)
+    )
+    _, label = connected_components(graph, directed=False)
+    keep_label, flip_label = label[:n_faces], label[n_faces:]
+    non_orientable = np.flatnonzero(keep_label == flip_label)
+    size = np.bincount(label, minlength=label.max() + 1)
+    # Keep the larger consistent class unflipped; ties broken by label for determinism.
+    flip = (size[flip_label] > size[keep_label]) | (
+        (size[flip_label] == size[keep_label]) & (flip_label < keep_label)
+    )
+    flip[non_orientable] = False
+    return non_orientable, flip, e[same]
+
+
+def corner_next_ccw(face_edges: np.ndarray, edge_faces: np.ndarray, edge_local: np.ndarray):
+    """For each corner, the next corner at the same vertex, counter-clockwise (-1 at boundary).
+
+    Corner (f, k) at vertex v sees the face after f, CCW around v seen from outside, across the
+    edge from v to F[f, k+2]: that edge is local edge ``k+1`` of f. Requires a consistently
+    oriented manifold mesh.
+    """
+    n_faces = len(face_edges)
+    k = np.tile(np.arange(3), n_faces)
+    f = np.repeat(np.arange(n_faces), 3)
+    e = face_edges[f, NEXT[k]]
+    # f traverses that edge in one direction; the face across it sits in the other column.
+    side = (edge_faces[e, 0] == f).astype(np.int64)  # column of the *other* face
+    g = edge_faces[e, side]
+    m = edge_local[e, side]
+    # In g the edge is local edge m running v -> F[f, k+2]; its start v is corner m+1 of g.
+    return np.where(g >= 0, 3 * g + NEXT[np.maximum(m, 0)], -1)
+
+
+def order_lists(successor: np.ndarray):
+    """Order nodes along the chains and cycles of a successor map (-1 ends a chain).
+
+    Each node has at most one successor and one predecessor. Chains start at their node
+    without predecessor, cycles at their smallest node. Returns ``(head, position)``: the
+    first node of each node's list, and its 0-based position along it. Components come from
+    scipy's graph search; positions from pointer doubling, O(n log L) for longest list L.
+    """
+    n = len(successor)
+    succ = successor.copy()
+    has = succ >= 0
+    src = np.flatnonzero(has)
+    graph = sp.coo_matrix((np.ones(len(src), dtype=np.int8), (src, succ[has])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    is_cycle = np.bincount(label, weights=~has) == 0
+    # np.unique's first index per label is the smallest node of that list.
+    labels, smallest = np.unique(label, return_index=True)
+    start = smallest[is_cycle[labels]]
+    pred = np.full(n, -1, dtype=np.int64)
+    pred[succ[has]] = src
+    # Break every cycle just before its smallest node; now all lists are chains.
+    pred[start] = -1
+    head = np.where(pred < 0, np.arange(n), pred)
+    pos = (pred >= 0).astype(np.int64)
+    jump = pred.copy()
+    while True:
+        idx = np.flatnonzero(jump >= 0)
+        if len(idx) == 0:
+            return head, pos
+        hop = jump[idx]
+        head[idx] = head[hop]
+        pos[idx] += pos[hop]
+        jump[idx] = jump[hop]
+
+
+def one_rings(F: np.ndarray, next_corner: np.ndarray, n_vertices: int):
+    """CCW one-rings of every vertex, as CSR-style arrays.
+
+    Returns ``(offsets, ring_vertices, ring_faces)``. The ring of v is
+    ``ring_vertices[offsets[v]:offsets[v+1]]``; ``ring_faces`` aligns with it: entry i is the
+    face between neighbours i and i+1 (cyclically for interior vertices). A boundary vertex's
+    ring starts at the neighbour across its outgoing boundary edge and has one more vertex than
+    faces; its last ``ring_faces`` entry is -1.
+    """
+    n_corners = F.size
+    _, pos = order_lists(next_corner)
+    vertex = F.ravel()
+    order = np.lexsort((pos, vertex))
+    corners = order
+    f, k = np.divmod(corners, 3)
+    first_nbr = F[f, NEXT[k]]
+    # Boundary fans end at a corner without successor: its far neighbour closes the ring.
+    is_last = next_corner[corners] < 0
+    count = np.bincount(vertex, minlength=n_vertices) + np.bincount(
+        vertex[corners[is_last]], minlength=n_vertices
+    )
+    offsets = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
+    total = int(offsets[-1])
+    # Position of each corner's entry: its rank in the sorted corner list plus one extra slot
+    # for every earlier boundary vertex.
+    extra_before = np.cumsum(is_last) - is_last
+    slot = np.arange(n_corners) + extra_before
+    ring_vertices = np.empty(total, dtype=np.int64)
+    ring_faces = np.full(total, -1, dtype=np.int64)
+    ring_vertices[slot] = first_nbr
+    ring_faces[slot] = f
+    last = np.flatnonzero(is_last)
+    ring_vertices[slot[last] + 1] = F[f[last], PREV[k[last]]]
+    return offsets, ring_vertices, ring_faces
+
+
+def boundary_halfedges(F: np.ndarray, edge_face_count: np.ndarray, face_edges: np.ndarray):
+    """Boundary edges as traversed by their one face: (k, 2) array of (tail, head)."""
+    on_boundary = edge_face_count[face_edges] == 1  # (nF, 3)
+    f, k = np.nonzero(on_boundary)
+    return np.stack([F[f, NEXT[k]], F[f, PREV[k]]], axis=1)
+
+
+def boundary_loops(halfedges: np.ndarray, n_vertices: int):
+    """Ordered boundary loops from boundary half-edges of a manifold mesh.
+
+    Each boundary vertex of a manifold mesh has exactly one outgoing boundary half-edge, so
+    "next vertex" is a permutation of the boundary vertices. Loops start at their smallest
+    vertex and follow the faces' orientation; they are returned sorted by that vertex.
+    """
+    if len(halfedges) == 0:
+        return ()
+    tail, head_v = halfedges[:, 0], halfedges[:, 1]
+    nodes = tail
+    local = np.full(n_vertices, -1, dtype=np.int64)
+    local[nodes] = np.arange(len(nodes))
+    succ = local[head_v]
+    head, pos = order_lists(succ)
+    order = np.lexsort((pos, nodes[head]))
+    loop_vertices = nodes[order]
+    starts = np.flatnonzero(pos[order] == 0)
+    return tuple(np.split(loop_vertices, starts[1:]))

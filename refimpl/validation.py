@@ -1,0 +1,157 @@
+"""Input validation: turn raw (V, F) arrays into a valid oriented manifold, or raise a typed
+:class:`~refimpl.errors.MeshError` that says what is wrong and where.
+
+The checks run in a fixed order, cheapest and most basic first, so a mesh with several defects
+reports the one that makes later checks meaningless (an out-of-range index before a non-manifold
+edge, a non-manifold edge before an orientation problem).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import errors as E
+from . import topology as T
+
+__all__ = ["ValidatedArrays", "validate"]
+
+
+@dataclass(frozen=True)
+class ValidatedArrays:
+    """Result of :func:`validate`.
+
+    ``vertex_map`` (n_input_vertices,): new index of every input vertex, -1 for removed ones
+    (identity unless ``remove_unreferenced``). ``flipped_faces``: indices of faces whose
+    orientation ``repair_orientation`` reversed (empty otherwise).
+    """
+
+    V: np.ndarray
+    F: np.ndarray
+    incidence: T.EdgeIncidence
+    vertex_map: np.ndarray
+    flipped_faces: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+
+
+def _as_vertex_array(V) -> np.ndarray:
+    V = np.asarray(V)
+    if V.ndim != 2 or V.shape[1] != 3:
+        raise E.ArrayShapeError(f"V must have shape (nV, 3); got {V.shape}")
+    if V.dtype.kind not in "fiu":
+        raise E.ArrayShapeError(f"V must hold real numbers; got dtype {V.dtype}")
+    return np.ascontiguousarray(V, dtype=np.float64)
+
+
+def _as_face_array(F) -> np.ndarray:
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise E.ArrayShapeError(f"F must have shape (nF, 3); got {F.shape}")
+    if F.dtype.kind not in "iu":
+        raise E.ArrayShapeError(
+            f"F must hold integer vertex indices; got dtype {F.dtype}. Cast explicitly if the "
+            "values are integral."
+        )
+    return np.ascontiguousarray(F, dtype=np.int64)
+
+
+def zero_area_faces(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Faces whose doubled area |(p1-p0) x (p2-p0)| is at rounding level: below
+    16 eps times the squared longest edge. Needle triangles far above rounding level are kept;
+    they are valid input, only badly conditioned."""
+    P = V[F]
+    cross = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    l2 = np.max(np.sum((P[:, [1, 2, 0]] - P) ** 2, axis=2), axis=1)
+    return np.flatnonzero(cross <= 16.0 * np.finfo(np.float64).eps * l2)
+
+
+def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: bool = False):
+    """Check ``V``, ``F`` and return :class:`ValidatedArrays`, or raise a MeshError subclass."""
+    V = _as_vertex_array(V)
+    F = _as_face_array(F)
+    if len(V) == 0 or len(F) == 0:
+        raise E.EmptyMeshError(f"empty mesh: {len(V)} vertices, {len(F)} faces")
+    bad = np.flatnonzero(~np.isfinite(V).all(axis=1))
+    if len(bad):
+        raise E.NonFiniteVertexError.listing("vertices with NaN or infinite coordinates", bad)
+    bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
+    if len(bad):
+        raise E.FaceIndexError.listing(
+            f"faces with a vertex index outside [0, {len(V)})", bad,
+            detail=f"first offending row: {F[bad[0]].tolist()}",
+        )
+    bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
+    if len(bad):
+        raise E.RepeatedVertexFaceError.listing("faces that repeat a vertex", bad)
+    key = np.sort(F, axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    dup = np.flatnonzero(first[inverse] != np.arange(len(F)))
+    if len(dup):
+        raise E.DuplicateFaceError.listing(
+            "faces that repeat an earlier face's vertices", dup,
+            detail=f"face {dup[0]} repeats face {first[inverse[dup[0]]]}",
+        )
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    vertex_map = np.arange(len(V))
+    if not used.all():
+        if not remove_unreferenced:
+            raise E.UnreferencedVertexError.listing(
+                "vertices referenced by no face", np.flatnonzero(~used),
+                detail="pass remove_unreferenced=True to drop them (see TriMesh.vertex_map)",
+            )
+        vertex_map = np.where(used, np.cumsum(used) - 1, -1)
+        V = V[used]
+        F = vertex_map[F]
+    bad = zero_area_faces(V, F)
+    if len(bad):
+        raise E.ZeroAreaFaceError.listing("faces with zero area (collinear corners)", bad)
+    inc = T.edge_incidence(F, len(V))
+    bad = np.flatnonzero(inc.edge_face_count > 2)
+    if len(bad):
+        raise E.NonManifoldEdgeError.listing(
+            "edges shared by more than two faces", _original(inc.edges[bad], vertex_map),
+            detail=f"edge {tuple(_original(inc.edges[bad[0]], vertex_map).tolist())} has "
+            f"{inc.edge_face_count[bad[0]]} faces",
+        )
+    fans = T.vertex_fan_count(F, inc.face_edges, len(inc.edges), len(V))
+    bad = np.flatnonzero(fans > 1)
+    if len(bad):
+        raise E.NonManifoldVertexError.listing(
+            "non-manifold (pinched) vertices whose faces form several fans",
+            _original(bad, vertex_map),
+        )
+    non_orientable, flip, inconsistent = T.orientation_double_cover(
+        inc.face_edges, inc.face_edge_signs, len(inc.edges)
+    )
+    if len(non_orientable):
+        raise E.NonOrientableError.listing(
+            "faces in non-orientable components (no consistent orientation exists)",
+            non_orientable,
+        )
+    flipped = np.flatnonzero(flip)
+    if len(inconsistent):
+        if not repair_orientation:
+            err = E.InconsistentOrientationError.listing(
+                "interior edges traversed in the same direction by both faces",
+                _original(inc.edges[inconsistent], vertex_map),
+                detail=f"reversing {len(flipped)} faces (first: {flipped[:8].tolist()}) fixes it;"
+                " pass repair_orientation=True to do so",
+            )
+            err.faces_to_flip = flipped
+            raise err
+        F = F.copy()
+        F[flipped] = F[flipped][:, [0, 2, 1]]
+        inc = T.edge_incidence(F, len(V))
+    else:
+        flipped = np.empty(0, dtype=np.int64)
+    return ValidatedArrays(V, F, inc, vertex_map, flipped)
+
+
+def _original(new_indices: np.ndarray, vertex_map: np.ndarray) -> np.ndarray:
+    """Map vertex indices of the compacted mesh back to the caller's numbering."""
+    if len(vertex_map) == 0 or (vertex_map == np.arange(len(vertex_map))).all():
+        return new_indices
+    inverse = np.flatnonzero(vertex_map >= 0)
+    return inverse[new_indices]
