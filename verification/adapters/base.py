@@ -1,0 +1,164 @@
+"""The adapter protocol: canonical operator names and conventions, documented once.
+
+Every implementation under test (refimpl included) is reached only through a subclass of
+:class:`Implementation`. An adapter maps the library's own signs, layouts and conventions to the
+canonical ones below; checks never see library-specific conventions.
+
+Inputs (all operators)
+    ``V``: (nV, 3) float64 vertex positions; ``F``: (nF, 3) int64 faces, CCW seen from outside,
+    every vertex referenced (the suite loads meshes with ``remove_unreferenced`` where needed).
+
+Canonical operators (name -> return value)
+    ``cotan_laplacian``
+        (nV, nV) ``scipy.sparse.csr_matrix``, **positive** semi-definite:
+        ``(L f)_i = 1/2 Σ_{j~i} (cot α_ij + cot β_ij)(f_i − f_j)`` (notes Part I Eq. 11).
+        Units: dimensionless (cotangents). ``L @ 1 = 0``, ``L = Lᵀ``.
+    ``mass_matrix[KIND]``
+        (nV, nV) ``csr_matrix``, units of area, ``1ᵀ M 1 = total area``. Kinds:
+
+        - ``galerkin``: consistent P1 mass, ``M_ij = ∫ φ_i φ_j dA`` (area/6 diagonal and area/12
+          off-diagonal per triangle).
+        - ``barycentric``: diagonal, one third of the incident triangle areas.
+        - ``voronoi``: diagonal, signed circumcentric dual areas, ``Σ |e|² cot θ / 8`` (negative
+          contributions on obtuse triangles are kept).
+        - ``mixed``: diagonal, Meyer et al. 2003 "mixed Voronoi" areas (= libigl VORONOI): the
+          circumcentric cell on non-obtuse triangles, area/2 at an obtuse corner and area/4 at
+          the other two.
+    ``angle_defect``
+        (nV,) float64, radians: ``2π − Σθ`` at interior vertices and ``π − Σθ`` at boundary
+        vertices (θ the incident corner angles), so that ``Σ_v K_v = 2πχ`` (discrete
+        Gauss–Bonnet, boundary turning included).
+    ``euler_characteristic``, ``genus``, ``n_boundary_loops``, ``n_components``
+        Python ints from the combinatorics of ``F``: ``χ = V − E + F`` over referenced vertices,
+        total genus ``Σ_c (2 − χ_c − b_c)/2`` over connected components, number of boundary
+        loops (cycles of edges with one incident face), number of vertex-connected components.
+
+An adapter declares what it provides in ``provides`` (a set of canonical names, mass kinds
+spelled ``mass_matrix[KIND]``). Checks ask ``supports(name)`` first and emit a *skipped*
+result with the adapter's reason when the operator is missing.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import AdapterOutputError, UnsupportedOperator
+
+MASS_KINDS: tuple[str, ...] = ("galerkin", "barycentric", "voronoi", "mixed")
+
+MATRIX_OPERATORS: tuple[str, ...] = ("cotan_laplacian",) + tuple(
+    f"mass_matrix[{k}]" for k in MASS_KINDS
+)
+VECTOR_OPERATORS: tuple[str, ...] = ("angle_defect",)
+INTEGER_OPERATORS: tuple[str, ...] = (
+    "euler_characteristic",
+    "genus",
+    "n_boundary_loops",
+    "n_components",
+)
+OPERATORS: tuple[str, ...] = MATRIX_OPERATORS + VECTOR_OPERATORS + INTEGER_OPERATORS
+
+
+def mass_key(kind: str) -> str:
+    """Canonical operator name of the mass matrix of ``kind`` (e.g. ``mass_matrix[galerkin]``)."""
+    if kind not in MASS_KINDS:
+        raise ValueError(f"unknown mass kind {kind!r}; expected one of {MASS_KINDS}")
+    return f"mass_matrix[{kind}]"
+
+
+class Implementation:
+    """Base class of adapters. Subclasses set ``name``, ``provides`` and override the methods
+    of the operators they provide; the defaults raise :class:`UnsupportedOperator`.
+
+    ``unsupported_reasons`` maps an operator name to a human-readable reason that is copied
+    into the *skipped* result (e.g. "libigl has no signed circumcentric mass").
+    """
+
+    name: ClassVar[str] = "abstract"
+    description: ClassVar[str] = ""
+    provides: frozenset[str] = frozenset()
+    unsupported_reasons: dict[str, str] = {}
+
+    # -- metadata ---------------------------------------------------------------------------
+    @property
+    def version(self) -> str:
+        """Version string of the wrapped library ("unknown" if it cannot be determined)."""
+        return "unknown"
+
+    def supports(self, operator: str) -> bool:
+        """True if ``operator`` (a canonical name from :data:`OPERATORS`) is provided."""
+        return operator in self.provides
+
+    def reason_unsupported(self, operator: str) -> str:
+        return self.unsupported_reasons.get(
+            operator, f"{self.name} does not provide {operator}"
+        )
+
+    # -- operators (canonical conventions, see module docstring) ----------------------------
+    def cotan_laplacian(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "cotan_laplacian")
+
+    def mass_matrix(self, V: np.ndarray, F: np.ndarray, kind: str) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, mass_key(kind))
+
+    def angle_defect(self, V: np.ndarray, F: np.ndarray) -> np.ndarray:
+        raise UnsupportedOperator(self.name, "angle_defect")
+
+    def euler_characteristic(self, V: np.ndarray, F: np.ndarray) -> int:
+        raise UnsupportedOperator(self.name, "euler_characteristic")
+
+    def genus(self, V: np.ndarray, F: np.ndarray) -> int:
+        raise UnsupportedOperator(self.name, "genus")
+
+    def n_boundary_loops(self, V: np.ndarray, F: np.ndarray) -> int:
+        raise UnsupportedOperator(self.name, "n_boundary_loops")
+
+    def n_components(self, V: np.ndarray, F: np.ndarray) -> int:
+        raise UnsupportedOperator(self.name, "n_components")
+
+    # -- uniform, validated access used by the checks ----------------------------------------
+    def evaluate(self, operator: str, V: np.ndarray, F: np.ndarray):
+        """Evaluate a canonical operator and validate its type and shape.
+
+        Raises :class:`UnsupportedOperator` if not provided and :class:`AdapterOutputError` if
+        the result has the wrong shape/type (a finding about the implementation).
+        """
+        if not self.supports(operator):
+            raise UnsupportedOperator(self.name, operator, self.reason_unsupported(operator))
+        nV = V.shape[0]
+        if operator.startswith("mass_matrix["):
+            out = self.mass_matrix(V, F, operator[len("mass_matrix[") : -1])
+            return _as_square_csr(out, nV, self.name, operator)
+        if operator == "cotan_laplacian":
+            return _as_square_csr(self.cotan_laplacian(V, F), nV, self.name, operator)
+        if operator == "angle_defect":
+            out = np.asarray(self.angle_defect(V, F), dtype=np.float64)
+            if out.shape != (nV,):
+                raise AdapterOutputError(
+                    f"{self.name}.angle_defect returned shape {out.shape}, expected ({nV},)"
+                )
+            return out
+        if operator in INTEGER_OPERATORS:
+            out = getattr(self, operator)(V, F)
+            if isinstance(out, (bool, np.bool_)) or not isinstance(out, (int, np.integer)):
+                raise AdapterOutputError(
+                    f"{self.name}.{operator} returned {type(out).__name__}, expected int"
+                )
+            return int(out)
+        raise ValueError(f"unknown operator {operator!r}; expected one of {OPERATORS}")
+
+
+def _as_square_csr(A, n: int, impl: str, operator: str) -> sp.csr_matrix:
+    if not sp.issparse(A):
+        raise AdapterOutputError(f"{impl}.{operator} returned {type(A).__name__}, not scipy.sparse")
+    if A.shape != (n, n):
+        raise AdapterOutputError(f"{impl}.{operator} has shape {A.shape}, expected ({n}, {n})")
+    # Any sparse layout (CSC, COO) is a legitimate library choice and is converted; a
+    # non-float64 dtype is rejected because float32 cannot meet 1e-12 parity and silently
+    # upcasting would hide where the precision went.
+    if A.dtype != np.float64:
+        raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
+    return sp.csr_matrix(A)

@@ -1,0 +1,114 @@
+"""Adapter for libigl's Python bindings (package ``libigl``, module ``igl``; tested with 2.6.3).
+
+Mappings to the canonical conventions (see :mod:`verification.adapters.base`):
+
+- ``igl.cotmatrix`` is negative semi-definite (``L_ii = −½ Σ cot``): negated.
+- ``igl.massmatrix`` types: FULL -> ``galerkin``, BARYCENTRIC -> ``barycentric``, VORONOI ->
+  ``mixed`` (libigl's "voronoi" is Meyer's mixed/hybrid area, clamped on obtuse triangles,
+  not the signed circumcentric one). The signed circumcentric ``voronoi`` kind has no libigl
+  counterpart and is declared unsupported rather than emulated, because an emulation would
+  test our code, not libigl's.
+- ``igl.gaussian_curvature`` is ``2π − Σθ`` at *every* vertex, boundary ones included; π is
+  subtracted at the vertices ``igl.is_border_vertex`` flags, giving ``π − Σθ`` there.
+- ``igl.euler_characteristic(F)`` takes ``|V| = max(F) + 1``, so it counts unreferenced
+  vertices (stanford-bunny as stored gives 1110, not −3). The suite always passes meshes with
+  every vertex referenced, so the value is used as is and the caveat is only documented.
+- genus is not a libigl function; it is assembled from libigl's own pieces
+  (``euler_characteristic``, ``boundary_loop_all``, ``vertex_components``) as
+  ``(2c − χ − b)/2``, which equals the sum of per-component genera because χ, b and c add
+  over components.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+from .base import Implementation, mass_key
+
+
+class LibiglAdapter(Implementation):
+    name = "libigl"
+    description = "libigl Python bindings (igl.cotmatrix, igl.massmatrix, igl.gaussian_curvature)"
+
+    def __init__(self) -> None:
+        import igl
+
+        self._igl = igl
+        self._mass_types = {
+            "galerkin": igl.MASSMATRIX_TYPE_FULL,
+            "barycentric": igl.MASSMATRIX_TYPE_BARYCENTRIC,
+            "mixed": igl.MASSMATRIX_TYPE_VORONOI,
+        }
+        self.provides = frozenset(
+            {
+                "cotan_laplacian",
+                "angle_defect",
+                "euler_characteristic",
+                "genus",
+                "n_boundary_loops",
+                "n_components",
+                *(mass_key(k) for k in self._mass_types),
+            }
+        )
+        self.unsupported_reasons = {
+            mass_key("voronoi"): (
+                "libigl has no signed circumcentric mass; its MASSMATRIX_TYPE_VORONOI is "
+                "Meyer's mixed area and is checked as kind 'mixed'"
+            )
+        }
+
+    @property
+    def version(self) -> str:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("libigl")
+        except PackageNotFoundError:
+            return str(getattr(self._igl, "__version__", "unknown"))
+
+    @staticmethod
+    def _args(V, F):
+        # The nanobind signatures want C-contiguous float64 / int64 arrays.
+        return (
+            np.ascontiguousarray(V, dtype=np.float64),
+            np.ascontiguousarray(F, dtype=np.int64),
+        )
+
+    def cotan_laplacian(self, V, F) -> sp.csr_matrix:
+        V, F = self._args(V, F)
+        return sp.csr_matrix(-self._igl.cotmatrix(V, F))
+
+    def mass_matrix(self, V, F, kind: str) -> sp.csr_matrix:
+        V, F = self._args(V, F)
+        return sp.csr_matrix(self._igl.massmatrix(V, F, self._mass_types[kind]))
+
+    def angle_defect(self, V, F) -> np.ndarray:
+        V, F = self._args(V, F)
+        K = np.asarray(self._igl.gaussian_curvature(V, F), dtype=np.float64).copy()
+        border = np.asarray(self._igl.is_border_vertex(F), dtype=bool)
+        K[border] -= math.pi
+        return K
+
+    def euler_characteristic(self, V, F) -> int:
+        return int(self._igl.euler_characteristic(self._args(V, F)[1]))
+
+    def n_boundary_loops(self, V, F) -> int:
+        return len(self._igl.boundary_loop_all(self._args(V, F)[1]))
+
+    def n_components(self, V, F) -> int:
+        C = np.asarray(self._igl.vertex_components(self._args(V, F)[1]))
+        return int(C.max()) + 1 if C.size else 0
+
+    def genus(self, V, F) -> int:
+        chi = self.euler_characteristic(V, F)
+        b = self.n_boundary_loops(V, F)
+        c = self.n_components(V, F)
+        twice = 2 * c - chi - b
+        if twice % 2:
+            # Only a non-orientable or non-manifold input gives an odd value; the check
+            # records this as a failure with the message.
+            raise ValueError(f"2c - chi - b = {twice} is odd: not an orientable manifold")
+        return twice // 2

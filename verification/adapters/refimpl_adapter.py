@@ -1,0 +1,93 @@
+"""Adapter for refimpl itself. The suite reaches refimpl's operators only through this class.
+
+refimpl already uses the canonical conventions (PSD cotan Laplacian, boundary angle defect
+π − Σθ), so the adapter only builds a :class:`refimpl.TriMesh` and forwards. Capabilities are
+detected, not assumed: an operator that refimpl does not (yet) export is reported as
+unsupported with the import error as the reason, so the report shows the gap instead of the
+suite crashing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .base import INTEGER_OPERATORS, MASS_KINDS, Implementation, mass_key
+
+
+class RefimplAdapter(Implementation):
+    name = "refimpl"
+    description = "refimpl (this repository): the reference implementation"
+
+    def __init__(self) -> None:
+        import refimpl  # noqa: F401  (fail early and clearly if refimpl is not importable)
+        from refimpl.mesh import TriMesh
+
+        self._refimpl = refimpl
+        self._TriMesh = TriMesh
+        self._cache: tuple[np.ndarray, np.ndarray, object] | None = None
+        self.unsupported_reasons = {}
+        provides = {"angle_defect", *INTEGER_OPERATORS}
+        cot = getattr(refimpl, "cotan_laplacian", None)
+        mass = getattr(refimpl, "mass_matrix", None)
+        if cot is not None:
+            provides.add("cotan_laplacian")
+        else:
+            self.unsupported_reasons["cotan_laplacian"] = "refimpl does not export cotan_laplacian"
+        for kind in MASS_KINDS:
+            ok, why = self._probe_mass(mass, kind)
+            if ok:
+                provides.add(mass_key(kind))
+            else:
+                self.unsupported_reasons[mass_key(kind)] = why
+        self.provides = frozenset(provides)
+
+    def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
+        # refimpl.mass_matrix raises on an unknown kind; probing a single right triangle is the
+        # only way to learn the supported kinds without reading its source.
+        if mass is None:
+            return False, "refimpl does not export mass_matrix"
+        tri = self._TriMesh(
+            np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]], dtype=np.int64)
+        )
+        try:
+            mass(tri, kind)
+        except (ValueError, KeyError, NotImplementedError, TypeError) as exc:
+            return False, f"refimpl.mass_matrix(mesh, {kind!r}) raised {type(exc).__name__}: {exc}"
+        return True, ""
+
+    @property
+    def version(self) -> str:
+        return str(getattr(self._refimpl, "__version__", "unknown"))
+
+    def mesh(self, V: np.ndarray, F: np.ndarray):
+        """The validated TriMesh for (V, F), reused while the caller passes the same arrays."""
+        c = self._cache
+        if c is not None and c[0] is V and c[1] is F:
+            return c[2]
+        m = self._TriMesh(V, F)
+        # The arrays are kept alive by the cache, so the identity test above cannot be fooled
+        # by a recycled id().
+        self._cache = (V, F, m)
+        return m
+
+    def cotan_laplacian(self, V, F) -> sp.csr_matrix:
+        return self._refimpl.cotan_laplacian(self.mesh(V, F))
+
+    def mass_matrix(self, V, F, kind: str) -> sp.csr_matrix:
+        return self._refimpl.mass_matrix(self.mesh(V, F), kind)
+
+    def angle_defect(self, V, F) -> np.ndarray:
+        return np.asarray(self.mesh(V, F).angle_defects)
+
+    def euler_characteristic(self, V, F) -> int:
+        return self.mesh(V, F).euler_characteristic
+
+    def genus(self, V, F) -> int:
+        return self.mesh(V, F).genus
+
+    def n_boundary_loops(self, V, F) -> int:
+        return self.mesh(V, F).n_boundary_loops
+
+    def n_components(self, V, F) -> int:
+        return self.mesh(V, F).n_components

@@ -1,0 +1,36 @@
+"""Registry of checks. A new check module defines ``CHECKS = [...]`` and is listed here.
+
+Per-mesh checks (``scope == "mesh"``) run for every mesh × implementation × variant; studies
+(``scope == "study"``) build their own meshes (e.g. refinement sequences) and run per
+implementation × variant. Parity checks compare against the reference implementation.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+
+from . import convergence, identities, parity, topology
+from .base import FAIL, PASS, SKIPPED, Check, Context, Result
+
+ALL_CHECKS: list[Check] = [
+    *topology.CHECKS,
+    *identities.CHECKS,
+    *parity.CHECKS,
+    *convergence.CHECKS,
+]
+
+PARITY_IDS = frozenset(c.id for c in parity.CHECKS)
+
+
+def select(patterns: list[str] | None) -> list[Check]:
+    """Checks whose id matches any of the shell-style ``patterns`` (all if none given)."""
+    if not patterns:
+        return list(ALL_CHECKS)
+    chosen = [c for c in ALL_CHECKS if any(fnmatch.fnmatchcase(c.id, p) for p in patterns)]
+    if not chosen:
+        raise ValueError(f"no check matches {patterns}; see --list")
+    return chosen
+
+
+__all__ = ["ALL_CHECKS", "FAIL", "PARITY_IDS", "PASS", "SKIPPED", "Check", "Context",
+           "Result", "select"]

@@ -1,0 +1,56 @@
+"""Topological invariants from the combinatorics of F, against the manifest / family values."""
+
+from __future__ import annotations
+
+from .base import Check, Context, Result
+
+
+class _TopologyCheck(Check):
+    attribute: str  # field of corpus.Topology holding the expected value
+
+    def applies(self, case, params):
+        if case.expected is None:
+            return f"no expected topology for {case.name} (not in the corpus table)"
+        return None
+
+    def run(self, ctx: Context, case, impl, params) -> Result:
+        measured = ctx.op(impl, self.operators[0])
+        expected = getattr(case.expected, self.attribute)
+        return self.make(case.name, impl.name, params, measured=measured, expected=expected,
+                         tolerance=0, comparison="equal",
+                         details={"expected_source": case.expected_source})
+
+
+class EulerCharacteristic(_TopologyCheck):
+    id = "topology.euler_characteristic"
+    title = "Euler characteristic"
+    equation = "χ = |V| − |E| + |F| (referenced vertices)"
+    operators = ("euler_characteristic",)
+    attribute = "chi"
+
+
+class Genus(_TopologyCheck):
+    id = "topology.genus"
+    title = "Genus"
+    equation = "g = Σ_c (2 − χ_c − b_c)/2"
+    operators = ("genus",)
+    attribute = "genus"
+
+
+class BoundaryLoops(_TopologyCheck):
+    id = "topology.boundary_loops"
+    title = "Boundary loops"
+    equation = "b = number of cycles of edges with one incident face"
+    operators = ("n_boundary_loops",)
+    attribute = "boundary_loops"
+
+
+class Components(_TopologyCheck):
+    id = "topology.components"
+    title = "Connected components"
+    equation = "c = number of vertex-connected components"
+    operators = ("n_components",)
+    attribute = "components"
+
+
+CHECKS = [EulerCharacteristic(), Genus(), BoundaryLoops(), Components()]

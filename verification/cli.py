@@ -1,0 +1,151 @@
+"""Command line: ``python -m verification`` / ``refimpl-verify`` (entry point
+``verification.cli:main``).
+
+Exit status: 0 if no result failed (skipped results do not fail a run), 1 if any failed,
+2 on a usage error (unknown implementation, family or check pattern).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import SCHEMA, __version__
+from . import adapters
+from .checks import ALL_CHECKS, select
+from .checks.base import FAIL
+from .corpus import (
+    FULL_FAMILIES,
+    INVALID_SHARED_MESHES,
+    QUICK_FAMILIES,
+    SHARED_MESHES,
+    available_families,
+    default_cases,
+    family_by_name,
+    family_case,
+    file_case,
+    shared_mesh_dir,
+)
+from .errors import VerificationError
+from .report import build_payload, write_json, write_markdown, write_plots
+from .runner import run_suite, summarize
+
+DEFAULT_IMPLS = ("refimpl", "libigl")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="refimpl-verify",
+        description="Verify mesh-operator implementations: identities, topology, parity "
+                    "with refimpl and convergence rates.")
+    p.add_argument("--mesh", action="append", metavar="PATH", default=[],
+                   help="mesh file to check (repeatable). Default: the valid shared meshes "
+                        "and the generated families")
+    p.add_argument("--family", action="append", metavar="NAME", default=[],
+                   help="generated family to check (repeatable; see --list), e.g. icosphere-3")
+    p.add_argument("--impl", action="append", metavar="NAME", default=[],
+                   help=f"implementation adapter (repeatable; default: {', '.join(DEFAULT_IMPLS)})")
+    p.add_argument("--check", action="append", metavar="PATTERN", default=[],
+                   help="only checks whose id matches this shell pattern (repeatable), "
+                        "e.g. 'parity.*'")
+    p.add_argument("--json", metavar="FILE", help=f"write results as JSON ({SCHEMA})")
+    p.add_argument("--report", metavar="DIR",
+                   help="write DIR/report.md and PNG convergence plots (if matplotlib)")
+    p.add_argument("--quick", action="store_true",
+                   help="small meshes and families, fewer refinement levels (tests, CI)")
+    p.add_argument("--list", action="store_true", help="list checks, adapters, meshes; exit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    return p
+
+
+def print_list(out=sys.stdout) -> None:
+    print("checks:", file=out)
+    for c in ALL_CHECKS:
+        variants = [",".join(f"{k}={v}" for k, v in p.items()) for p in c.variants() if p]
+        var = f" [{'; '.join(variants)}]" if variants else ""
+        print(f"  {c.id:40s} {c.scope:5s} {c.equation}{var}", file=out)
+    print("implementations:", ", ".join(adapters.names()), file=out)
+    print(f"shared meshes ({shared_mesh_dir()}):", file=out)
+    for name, m in SHARED_MESHES.items():
+        e = m.expected
+        opts = f" load {m.load_options}" if m.load_options else ""
+        print(f"  {name:22s} chi={e.chi:3d} genus={e.genus} loops={e.boundary_loops} "
+              f"components={e.components}{opts}", file=out)
+    print("  not in the default set (invalid): " + ", ".join(INVALID_SHARED_MESHES), file=out)
+    print("families (full):", ", ".join(f.name for f in FULL_FAMILIES), file=out)
+    print("families (quick):", ", ".join(f.name for f in QUICK_FAMILIES), file=out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.list:
+        print_list()
+        return 0
+    try:
+        checks = select(args.check)
+        if args.mesh or args.family:
+            cases = [file_case(p) for p in args.mesh]
+            cases += [family_case(family_by_name(n)) for n in args.family]
+        else:
+            cases = default_cases(args.quick)
+        impl_names = list(dict.fromkeys(args.impl or DEFAULT_IMPLS))
+        for n in impl_names:
+            if n not in adapters.names():
+                raise VerificationError(
+                    f"no implementation adapter named {n!r}; registered: "
+                    f"{', '.join(adapters.names())}")
+    except (VerificationError, ValueError) as exc:
+        print(f"refimpl-verify: error: {exc}", file=sys.stderr)
+        return 2
+
+    from .checks.base import Result
+
+    impls, setup_failures = [], []
+    for n in impl_names:
+        try:
+            impls.append(adapters.create(n))
+        except Exception as exc:  # noqa: BLE001  (a library that cannot load is a finding)
+            setup_failures.append(Result("adapter", "Create implementation adapter", "-", n,
+                                         FAIL, "adapter protocol",
+                                         message=f"{type(exc).__name__}: {exc}"))
+    reference = next((i for i in impls if i.name == adapters.REFERENCE), None)
+    if reference is None:
+        try:
+            reference = adapters.create(adapters.REFERENCE)
+        except Exception as exc:  # noqa: BLE001
+            print(f"refimpl-verify: warning: no parity reference ({exc})", file=sys.stderr)
+
+    progress = not args.no_progress and sys.stderr.isatty()
+    results = setup_failures + run_suite(cases, impls, checks, reference=reference,
+                                         quick=args.quick, progress=progress)
+
+    options = {"quick": args.quick, "meshes": [c.name for c in cases],
+               "implementations": impl_names, "checks": args.check or ["*"]}
+    if not (args.mesh or args.family):
+        options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
+    payload = build_payload(results, refimpl_version=reference.version if reference else
+                            "unavailable", options=options,
+                            argv=["refimpl-verify", *(sys.argv[1:] if argv is None else argv)])
+    if args.json:
+        write_json(payload, args.json)
+    if args.report:
+        plots, note = write_plots(payload, args.report)
+        md = write_markdown(payload, args.report, plots, note)
+        if note:
+            print(f"refimpl-verify: {note}", file=sys.stderr)
+        print(f"report: {md}")
+
+    for impl, s in summarize(results).items():
+        print(f"{impl:10s} pass {s['pass']:4d}  fail {s['fail']:4d}  skipped {s['skipped']:4d}")
+    failed = [r for r in results if r.status == FAIL]
+    for r in failed[:50]:
+        print(f"FAIL {r.key} mesh={r.mesh} impl={r.implementation} measured={r.measured} "
+              f"expected={r.expected} tol={r.tolerance} {r.message}")
+    if len(failed) > 50:
+        print(f"... and {len(failed) - 50} more failures")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,269 @@
+"""Meshes the suite runs on, with their expected topology written down as literal data.
+
+Expected values for the shared meshes are copied from ``shared/meshes/MANIFEST.md`` (they were
+computed there by an independent numpy/scipy script and cross-checked with libigl); for the
+generated families they are the analytic values of the surface the family samples. The suite
+never derives an expected value from an implementation under test.
+
+Loading goes through ``refimpl.TriMesh`` (validation and ``MeshError`` are the product's
+contract for inputs); operators are then evaluated only through the adapters.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import UnknownMesh
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Expected topology of a surface. ``genus`` is the total over components."""
+
+    chi: int
+    genus: int
+    boundary_loops: int
+    components: int
+
+    def __post_init__(self):
+        # χ = Σ_c (2 − 2g_c − b_c): catch typos in the literal tables below at import time.
+        if self.chi != 2 * self.components - 2 * self.genus - self.boundary_loops:
+            raise ValueError(f"inconsistent expected topology {self}")
+
+
+@dataclass(frozen=True)
+class SharedMesh:
+    file: str
+    expected: Topology
+    load_options: dict = field(default_factory=dict)
+    note: str = ""
+
+
+# MANIFEST.md, "Set 1: shared/": valid oriented manifolds (after the stated load options).
+SHARED_MESHES: dict[str, SharedMesh] = {
+    m.file: m
+    for m in [
+        SharedMesh("spot.obj", Topology(2, 0, 0, 1)),
+        SharedMesh("decimated-knight.off", Topology(2, 0, 0, 1)),
+        SharedMesh("kitten.obj", Topology(0, 1, 0, 1)),
+        SharedMesh("eight.off", Topology(-2, 2, 0, 1)),
+        SharedMesh("3holes.off", Topology(-4, 3, 0, 1)),
+        SharedMesh("fertility.off", Topology(-6, 4, 0, 1)),
+        SharedMesh("camelhead.off", Topology(1, 0, 1, 1), note="needle triangles, max 177.3°"),
+        SharedMesh("circle.obj", Topology(1, 0, 1, 1), note="flat disk"),
+        SharedMesh("annulus.obj", Topology(0, 0, 2, 1), note="flat annulus"),
+        SharedMesh(
+            "lionstatue.obj",
+            Topology(-5, 3, 1, 1),
+            {"repair_orientation": True},
+            "2 faces stored with flipped orientation",
+        ),
+        SharedMesh(
+            "stanford-bunny.obj",
+            Topology(-3, 0, 5, 1),
+            {"remove_unreferenced": True},
+            "1113 isolated vertices in the file",
+        ),
+        SharedMesh("human_neutral.obj", Topology(5, 0, 1, 3), note="body (disk) + 2 eyeballs"),
+    ]
+}
+
+# MANIFEST.md lists these as defective inputs; they are not in the default set, and loading
+# one with --mesh is expected to produce a failed "load" result carrying the MeshError.
+INVALID_SHARED_MESHES: dict[str, str] = {
+    "beetle.obj": "47 non-manifold edges",
+    "teapot.obj": "38 non-manifold vertices, 403 duplicate vertices",
+    "capsule.obj": "200 zero-area faces, duplicate vertices",
+    "moebius.obj": "non-orientable (quads)",
+    "moebius_tri.obj": "non-orientable",
+}
+
+
+def shared_mesh_dir() -> Path:
+    """``$REFIMPL_SHARED_MESHES`` or ``<repo>/../shared/meshes``."""
+    env = os.environ.get("REFIMPL_SHARED_MESHES")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parent.parent.parent / "shared" / "meshes"
+
+
+@dataclass(frozen=True)
+class Family:
+    """A generated mesh: ``refimpl.families.<function>(**kwargs)`` and its analytic topology."""
+
+    name: str
+    function: str
+    kwargs: dict
+    expected: Topology
+    note: str = ""
+
+
+_SPHERE = Topology(2, 0, 0, 1)
+_TORUS = Topology(0, 1, 0, 1)
+_DISK = Topology(1, 0, 1, 1)
+_ANNULUS = Topology(0, 0, 2, 1)
+_GENUS2 = Topology(-2, 2, 0, 1)
+
+FULL_FAMILIES: tuple[Family, ...] = (
+    Family("icosphere-4", "icosphere", {"level": 4}, _SPHERE),
+    Family("delaunay-sphere-2000", "delaunay_sphere", {"n_points": 2000, "seed": 0}, _SPHERE),
+    Family("torus-64x24", "torus", {"R": 1.0, "r": 0.4, "n_major": 64, "n_minor": 24}, _TORUS),
+    Family("flat-torus-32", "flat_torus", {"n": 32}, _TORUS),
+    Family("flat-disk-16", "flat_disk", {"n_rings": 16}, _DISK),
+    Family("annulus-16", "annulus", {"r_in": 0.5, "r_out": 1.0, "n_rings": 16}, _ANNULUS),
+    Family("genus2-0.1", "genus2", {"h": 0.1}, _GENUS2),
+)
+QUICK_FAMILIES: tuple[Family, ...] = (
+    Family("icosphere-2", "icosphere", {"level": 2}, _SPHERE),
+    Family("delaunay-sphere-200", "delaunay_sphere", {"n_points": 200, "seed": 0}, _SPHERE),
+    Family("torus-24x8", "torus", {"R": 1.0, "r": 0.4, "n_major": 24, "n_minor": 8}, _TORUS),
+    Family("flat-torus-8", "flat_torus", {"n": 8}, _TORUS),
+    Family("flat-disk-4", "flat_disk", {"n_rings": 4}, _DISK),
+    Family("annulus-4", "annulus", {"r_in": 0.5, "r_out": 1.0, "n_rings": 4}, _ANNULUS),
+    Family("genus2-0.2", "genus2", {"h": 0.2}, _GENUS2),
+)
+
+
+def icosphere_family(level: int) -> Family:
+    return Family(f"icosphere-{level}", "icosphere", {"level": level}, _SPHERE, "unit sphere")
+
+
+def family_by_name(name: str) -> Family:
+    """Resolve a family spec: a catalog name (see ``--list``) or ``icosphere-<level>``."""
+    for fam in FULL_FAMILIES + QUICK_FAMILIES:
+        if fam.name == name:
+            return fam
+    m = re.fullmatch(r"icosphere-(\d+)", name)
+    if m:
+        return icosphere_family(int(m.group(1)))
+    known = sorted({f.name for f in FULL_FAMILIES + QUICK_FAMILIES})
+    raise UnknownMesh(f"unknown family {name!r}; known: {', '.join(known)}, icosphere-<level>")
+
+
+@dataclass
+class MeshCase:
+    """One mesh the per-mesh checks run on.
+
+    After :meth:`load`, either ``V`` (nV, 3) float64 and ``F`` (nF, 3) int64 are set (read-only
+    arrays of the validated mesh) or ``load_error`` holds ``"<ErrorType>: message"``.
+    ``expected`` is ``None`` for a file the corpus does not know.
+    """
+
+    name: str
+    source: str  # "shared", "file" or "family"
+    expected: Topology | None
+    expected_source: str
+    loader: Callable[[], tuple[np.ndarray, np.ndarray]]
+    load_options: dict = field(default_factory=dict)
+    V: np.ndarray | None = None
+    F: np.ndarray | None = None
+    load_error: str | None = None
+    load_seconds: float = 0.0
+
+    def load(self) -> bool:
+        t0 = time.perf_counter()
+        try:
+            self.V, self.F = self.loader()
+        except Exception as exc:  # noqa: BLE001  (any failure is a reported "load" result)
+            self.load_error = f"{type(exc).__name__}: {exc}"
+        self.load_seconds = time.perf_counter() - t0
+        return self.load_error is None
+
+    def unload(self) -> None:
+        """Drop the arrays (a sweep over large meshes holds one mesh at a time)."""
+        self.V = self.F = None
+
+
+def _trimesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    return mesh.V, mesh.F
+
+
+def file_case(path: str | os.PathLike) -> MeshCase:
+    """A case for a mesh file. Known shared meshes (matched by file name) get the manifest's
+    expected topology and load options; other files get no expected topology."""
+    path = Path(path)
+    known = SHARED_MESHES.get(path.name)
+    opts = dict(known.load_options) if known else {}
+
+    def loader():
+        from refimpl import TriMesh
+
+        return _trimesh_arrays(TriMesh.from_file(path, **opts))
+
+    return MeshCase(
+        name=path.name,
+        source="shared" if known else "file",
+        expected=known.expected if known else None,
+        expected_source="shared/meshes/MANIFEST.md" if known else "none (unknown file)",
+        loader=loader,
+        load_options=opts,
+    )
+
+
+def family_case(fam: Family) -> MeshCase:
+    def loader():
+        from refimpl import families
+
+        try:
+            fn = getattr(families, fam.function)
+        except AttributeError:
+            raise UnknownMesh(f"refimpl.families has no function {fam.function!r}") from None
+        return _trimesh_arrays(fn(**fam.kwargs))
+
+    return MeshCase(
+        name=fam.name,
+        source="family",
+        expected=fam.expected,
+        expected_source="analytic (family)",
+        loader=loader,
+        load_options=dict(fam.kwargs),
+    )
+
+
+def available_families(quick: bool) -> tuple[list[Family], list[Family]]:
+    """(families the installed ``refimpl.families`` provides, those it does not).
+
+    The catalog names every family of the contract; one that refimpl has not implemented yet
+    is left out of the default sweep (and listed as unavailable in the JSON options) rather
+    than failing every run. Asking for it with ``--family`` still fails its load.
+    """
+    from refimpl import families
+
+    fams = QUICK_FAMILIES if quick else FULL_FAMILIES
+    have = [f for f in fams if callable(getattr(families, f.function, None))]
+    return have, [f for f in fams if f not in have]
+
+
+def default_cases(quick: bool) -> list[MeshCase]:
+    """The default sweep: every valid shared mesh (quick: three small ones) plus the families."""
+    names = list(SHARED_MESHES)
+    if quick:
+        names = ["decimated-knight.off", "spot.obj", "annulus.obj"]
+    d = shared_mesh_dir()
+    cases = [file_case(d / n) for n in names]
+    cases += [family_case(f) for f in available_families(quick)[0]]
+    return cases
+
+
+def area_and_first_moment(V: np.ndarray, F: np.ndarray) -> tuple[float, np.ndarray]:
+    """Total area ``|S| = ½ Σ_T |(b − a) × (c − a)|`` and first moment ``∫ x dA = Σ_T |T| c_T``
+    (c_T the centroid), computed by the suite itself as ground truth for mass checks."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    areas = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return float(areas.sum()), (areas[:, None] * (a + b + c) / 3.0).sum(axis=0)
+
+
+def mean_edge_length(V: np.ndarray, F: np.ndarray) -> float:
+    """Mesh size h: mean length of the unique edges of F (same definition as refimpl's
+    ``TriMesh.mean_edge_length``, recomputed here so convergence fits do not trust the code
+    under test for their abscissa)."""
+    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    e = np.unique(e, axis=0)
+    return float(np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1).mean())

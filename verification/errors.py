@@ -1,0 +1,37 @@
+"""Typed errors of the verification suite.
+
+Every failure the suite can diagnose has its own class so that callers (the CLI, tests, other
+tools) can tell "the implementation is wrong" from "the suite was misused".
+"""
+
+from __future__ import annotations
+
+
+class VerificationError(Exception):
+    """Base class of all errors raised by :mod:`verification`."""
+
+
+class UnsupportedOperator(VerificationError):
+    """An implementation was asked for an operator it does not declare in ``provides``."""
+
+    def __init__(self, implementation: str, operator: str, reason: str | None = None):
+        self.implementation = implementation
+        self.operator = operator
+        self.reason = reason
+        msg = f"implementation {implementation!r} does not provide {operator!r}"
+        super().__init__(msg + (f": {reason}" if reason else ""))
+
+
+class AdapterOutputError(VerificationError):
+    """An adapter returned something that violates the canonical shape/type of an operator.
+
+    This is a finding about the implementation (wrong layout, wrong size), not a suite bug.
+    """
+
+
+class UnknownImplementation(VerificationError):
+    """``--impl NAME`` names no registered adapter."""
+
+
+class UnknownMesh(VerificationError):
+    """A family spec or corpus name could not be resolved."""

@@ -1,0 +1,208 @@
+"""Outputs: versioned JSON, a markdown report and PNG convergence plots.
+
+JSON schema ``refimpl-verification/1``::
+
+    {"schema": "refimpl-verification/1", "refimpl_version": str, "verification_version": str,
+     "created": ISO-8601 UTC, "environment": {"python", "platform", "numpy", "scipy",
+     "libigl", "tqdm", "matplotlib"}, "command": [argv...], "options": {...},
+     "summary": {impl: {"pass", "fail", "skipped"}}, "passed": bool,
+     "results": [{"check", "key", "title", "mesh", "implementation", "status", "equation",
+                  "measured", "expected", "tolerance", "comparison", "message", "seconds",
+                  "params", "details"}, ...]}
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import sys
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from . import SCHEMA, __version__
+from .checks.base import FAIL, PASS, SKIPPED, Result
+from .runner import summarize
+
+
+def _pkg_version(name: str) -> str | None:
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return None
+
+
+def environment() -> dict:
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "numpy": _pkg_version("numpy"),
+        "scipy": _pkg_version("scipy"),
+        "libigl": _pkg_version("libigl"),
+        "tqdm": _pkg_version("tqdm"),
+        "matplotlib": _pkg_version("matplotlib"),
+    }
+
+
+def build_payload(results: list[Result], *, refimpl_version: str, options: dict,
+                  argv: list[str] | None = None) -> dict:
+    summary = summarize(results)
+    return {
+        "schema": SCHEMA,
+        "refimpl_version": refimpl_version,
+        "verification_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "environment": environment(),
+        "command": list(sys.argv if argv is None else argv),
+        "options": options,
+        "summary": summary,
+        "passed": all(r.status != FAIL for r in results),
+        "results": [r.to_json() for r in results],
+    }
+
+
+def write_json(payload: dict, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    return path
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return f"{x:.3g}" if x == 0 or 1e-3 <= abs(x) < 1e4 else f"{x:.2e}"
+    if isinstance(x, dict):
+        return ", ".join(f"{k}={_fmt(v)}" for k, v in x.items())
+    return str(x)
+
+
+def _cell(s: str) -> str:
+    return s.replace("|", "\\|").replace("\n", " ")
+
+
+def _convergence_groups(payload: dict):
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in payload["results"]:
+        if r["check"] == "convergence.sphere_spectrum" and "h" in r["details"]:
+            groups.setdefault((r["implementation"], r["params"]["kind"]), []).append(r)
+    return groups
+
+
+def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | None]:
+    """One log-log PNG per (implementation, mass kind): cluster-mean error vs h for each l,
+    with the least-squares fit. Returns (files, note); note explains skipped plots."""
+    groups = _convergence_groups(payload)
+    if not groups:
+        return [], None
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return [], "matplotlib is not installed: convergence plots skipped"
+    import numpy as np
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for (impl, kind), rs in sorted(groups.items()):
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        for r in rs:
+            d = r["details"]
+            h = np.asarray(d["h"], dtype=float)
+            err = np.asarray(d["mean_rel_error"], dtype=float)
+            (line,) = ax.loglog(h, err, "o", label=None)
+            rate = r["measured"]
+            if isinstance(rate, float):
+                fit = np.exp(d["intercept"]) * h**rate
+                ax.loglog(h, fit, "--", color=line.get_color(),
+                          label=f"l={r['params']['l']}: slope {rate:.3f} ({r['status']})")
+        ax.set_xlabel("mean edge length h")
+        ax.set_ylabel("relative error of cluster mean")
+        ax.set_title(f"unit-sphere spectrum, {impl}, mass={kind}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = outdir / f"convergence_sphere_{impl}_{kind}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    return files, None
+
+
+def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
+                   plot_note: str | None = None) -> Path:
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    env = payload["environment"]
+    lines = [
+        "# refimpl verification report",
+        "",
+        f"- verdict: **{'PASS' if payload['passed'] else 'FAIL'}**",
+        f"- created {payload['created']}, schema `{payload['schema']}`, refimpl "
+        f"{payload['refimpl_version']}, verification {payload['verification_version']}",
+        f"- python {env['python']}, numpy {env['numpy']}, scipy {env['scipy']}, "
+        f"libigl {env['libigl']}",
+        f"- command: `{' '.join(payload['command'])}`",
+        "",
+        "## Summary",
+        "",
+        "| implementation | pass | fail | skipped |",
+        "|---|---:|---:|---:|",
+    ]
+    for impl, s in payload["summary"].items():
+        lines.append(f"| {impl} | {s[PASS]} | {s[FAIL]} | {s[SKIPPED]} |")
+    failures = [r for r in payload["results"] if r["status"] == FAIL]
+    if failures:
+        lines += ["", "## Failures", ""]
+        for r in failures:
+            lines.append(f"- `{r['key']}` on {r['mesh']} ({r['implementation']}): measured "
+                         f"{_fmt(r['measured'])}, expected {_fmt(r['expected'])} "
+                         f"± {_fmt(r['tolerance'])}. {_cell(r['message'])}")
+    lines += [
+        "",
+        "## Results",
+        "",
+        "| status | check | mesh | implementation | measured | expected | tolerance | "
+        "equation | time (s) | note |",
+        "|---|---|---|---|---:|---:|---:|---|---:|---|",
+    ]
+    for r in payload["results"]:
+        cmp = {"le": "≤ ", "abs": "± ", "equal": "= "}.get(r["comparison"], "")
+        lines.append(
+            f"| {r['status']} | `{r['key']}` | {r['mesh']} | {r['implementation']} | "
+            f"{_cell(_fmt(r['measured']))} | {_cell(_fmt(r['expected']))} | "
+            f"{cmp}{_fmt(r['tolerance'])} | {_cell(r['equation'])} | {r['seconds']:.3f} | "
+            f"{_cell(r['message'])} |")
+    groups = _convergence_groups(payload)
+    if groups:
+        lines += ["", "## Convergence: unit-sphere spectrum", "",
+                  "Relative error of the mean of cluster l (multiplicity 2l+1) against "
+                  "l(l+1), per refinement level; the rate is the least-squares slope of "
+                  "log error against log h. l = 1 is shown for information (superconvergent "
+                  "with lumped masses) and not asserted.", ""]
+        for (impl, kind), rs in sorted(groups.items()):
+            d0 = rs[0]["details"]
+            head = "| level | nV | h | " + " | ".join(
+                [f"l={r['params']['l']}" for r in rs]) + " | l=1 (info) | solve (s) |"
+            lines += [f"### {impl}, mass = {kind}", "", head,
+                      "|" + "---:|" * (5 + len(rs))]
+            for i, lev in enumerate(d0["levels"]):
+                errs = " | ".join(f"{r['details']['mean_rel_error'][i]:.3e}" for r in rs)
+                lines.append(f"| {lev} | {d0['n_vertices'][i]} | {d0['h'][i]:.4g} | {errs} | "
+                             f"{d0['l1_mean_rel_error'][i]:.2e} | "
+                             f"{d0['solve_seconds'][i]:.2f} |")
+            rates = " | ".join(
+                f"{_fmt(r['measured'])} ({r['status']})" for r in rs)
+            lines.append(f"| **rate** | | | {rates} | | |")
+            lines.append("")
+        for p in plots:
+            lines.append(f"![{p.stem}]({p.name})")
+        if plot_note:
+            lines.append(f"_Note: {plot_note}_")
+    path = outdir / "report.md"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
