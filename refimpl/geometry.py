@@ -17,7 +17,10 @@ import numpy as np
 from .topology import NEXT, PREV
 
 __all__ = [
+    "cross",
     "corner_vectors",
+    "corner_angles_from",
+    "cotangents_from",
     "face_area_vectors",
     "face_areas",
     "face_normals",
@@ -36,6 +39,14 @@ __all__ = [
 ]
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays, written out: np.cross is several times
+    slower on long (n, 3) arrays."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def corner_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(nF, 3, 3): local edge vectors; ``[f, k]`` = p[F[f,k+2]] - p[F[f,k+1]] (edge opposite k,
     in the face's traversal direction)."""
@@ -45,8 +56,8 @@ def corner_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def face_area_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(nF, 3): (p1 - p0) x (p2 - p0), twice the area times the unit normal (CCW faces point out)."""
-    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return np.cross(p1 - p0, p2 - p0)
+    p0 = V[F[:, 0]]
+    return cross(V[F[:, 1]] - p0, V[F[:, 2]] - p0)
 
 
 def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -62,29 +73,36 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def local_edge_lengths_squared(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(nF, 3): squared length of the edge opposite each corner."""
-    e = corner_vectors(V, F)
-    return np.einsum("fki,fki->fk", e, e)
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    out = np.empty((len(F), 3))
+    for k, (a, b) in enumerate(((p1, p2), (p2, p0), (p0, p1))):  # three corners
+        d = b - a
+        out[:, k] = np.einsum("fi,fi->f", d, d)
+    return out
 
 
 def corner_angles(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(nF, 3): interior angle at each corner, in (0, pi). Uses atan2(|a x b|, a.b), which
-    stays accurate for angles near 0 and pi where arccos does not."""
-    P = V[F]
-    a = P[:, NEXT] - P
-    b = P[:, PREV] - P
-    cross = np.linalg.norm(np.cross(a, b), axis=2)
-    dot = np.einsum("fki,fki->fk", a, b)
-    return np.arctan2(cross, dot)
+    """(nF, 3): interior angle at each corner, in (0, pi): atan2(2 |t|, a.b) with a, b the
+    edge vectors leaving the corner; accurate near 0 and pi, where arccos is not."""
+    return corner_angles_from(local_edge_lengths_squared(V, F), face_areas(V, F))
 
 
 def cotangents(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(nF, 3): cot of the angle at each corner = a.b / |a x b|. It weighs the opposite edge
-    in the cotan Laplacian (notes Part I Eq. 11)."""
-    P = V[F]
-    a = P[:, NEXT] - P
-    b = P[:, PREV] - P
-    double_area = np.linalg.norm(face_area_vectors(V, F), axis=1)
-    return np.einsum("fki,fki->fk", a, b) / double_area[:, None]
+    """(nF, 3): cot of the angle at each corner, a.b / (2 |t|). It weighs the opposite edge in
+    the cotan Laplacian (notes Part I Eq. 11)."""
+    return cotangents_from(local_edge_lengths_squared(V, F), face_areas(V, F))
+
+
+def corner_angles_from(l2: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """(nF, 3): corner angles from squared opposite-edge lengths and face areas. Uses
+    2 a.b = l_{k+1}^2 + l_{k+2}^2 - l_k^2 (law of cosines) and |a x b| = 2 |t|."""
+    return np.arctan2(4.0 * areas[:, None], l2[:, NEXT] + l2[:, PREV] - l2)
+
+
+def cotangents_from(l2: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """(nF, 3): cot of corner angles from squared opposite-edge lengths and face areas,
+    (l_{k+1}^2 + l_{k+2}^2 - l_k^2) / (4 |t|) (the form libigl's cotmatrix_entries uses)."""
+    return (l2[:, NEXT] + l2[:, PREV] - l2) / (4.0 * areas[:, None])
 
 
 def face_areas_from_lengths(l2: np.ndarray) -> np.ndarray:
@@ -96,16 +114,13 @@ def face_areas_from_lengths(l2: np.ndarray) -> np.ndarray:
 
 
 def cotangents_from_lengths(l2: np.ndarray) -> np.ndarray:
-    """(nF, 3): cot of the angle at corner k from squared lengths: (l_{k+1}^2 + l_{k+2}^2 -
-    l_k^2) / (4 A) (law of cosines over twice the area)."""
-    area = face_areas_from_lengths(l2)
-    return (l2[:, NEXT] + l2[:, PREV] - l2) / (4.0 * area[:, None])
+    """(nF, 3): cot of corner angles from squared edge lengths alone (intrinsic route)."""
+    return cotangents_from(l2, face_areas_from_lengths(l2))
 
 
 def corner_angles_from_lengths(l2: np.ndarray) -> np.ndarray:
-    """(nF, 3): corner angles from squared lengths, atan2(4A, l_{k+1}^2 + l_{k+2}^2 - l_k^2)."""
-    area = face_areas_from_lengths(l2)
-    return np.arctan2(4.0 * area[:, None], l2[:, NEXT] + l2[:, PREV] - l2)
+    """(nF, 3): corner angles from squared edge lengths alone (intrinsic route)."""
+    return corner_angles_from(l2, face_areas_from_lengths(l2))
 
 
 def vertex_normals(V: np.ndarray, F: np.ndarray, angles: np.ndarray, normals: np.ndarray):
@@ -146,7 +161,7 @@ def face_frames(V: np.ndarray, F: np.ndarray, normals: np.ndarray) -> np.ndarray
     p[F[f,1]] - p[F[f,0]]; e2 = n x e1 (so (e1, e2, n) is right-handed and J e1 = e2)."""
     e1 = V[F[:, 1]] - V[F[:, 0]]
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(normals, e1)
+    e2 = cross(normals, e1)
     return np.stack([e1, e2], axis=1)
 
 
@@ -157,5 +172,5 @@ def vertex_frames(V: np.ndarray, normals: np.ndarray, ring_offsets, ring_vertice
     d = V[first] - V
     d -= np.einsum("vi,vi->v", d, normals)[:, None] * normals
     e1 = d / np.linalg.norm(d, axis=1, keepdims=True)
-    e2 = np.cross(normals, e1)
+    e2 = cross(normals, e1)
     return np.stack([e1, e2], axis=1)

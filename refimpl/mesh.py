@@ -64,8 +64,14 @@ class TriMesh:
         d["_incidence"] = checked.incidence
         d["vertex_map"] = _frozen(checked.vertex_map)
         d["flipped_faces"] = _frozen(checked.flipped_faces)
-        for a in (checked.incidence.edges, checked.incidence.face_edges,
-                  checked.incidence.face_edge_signs, checked.incidence.edge_face_count):
+        # By-products of validation, kept so that no cached property recomputes them.
+        d["_edge_faces_local"] = (_frozen(checked.edge_faces), _frozen(checked.edge_local_index))
+        d["next_corner_ccw"] = _frozen(checked.next_corner)
+        d["face_area_vectors"] = _frozen(checked.face_area_vectors)
+        d["local_edge_lengths_squared"] = _frozen(checked.local_edge_lengths_squared)
+        inc = checked.incidence
+        for a in (inc.edges, inc.face_edges, inc.face_edge_signs, inc.edge_face_count,
+                  inc.slots_by_edge, inc.edge_offsets):
             _frozen(a)
 
     @classmethod
@@ -120,11 +126,6 @@ class TriMesh:
         """(nF, 3) float64: +1 if face f traverses local edge k from low to high vertex index."""
         return self._incidence.face_edge_signs
 
-    @cached_property
-    def _edge_faces_local(self):
-        table, local = T.edge_faces_table(self.face_edges, self.face_edge_signs, self.n_edges)
-        return _frozen(table), _frozen(local)
-
     @property
     def edge_faces(self) -> np.ndarray:
         """(nE, 2) int64: (face traversing the edge low->high, face traversing it high->low);
@@ -162,7 +163,7 @@ class TriMesh:
 
     @cached_property
     def _components(self):
-        n, label = T.face_adjacency_components(self.face_edges, self.n_edges)
+        n, label = T.face_adjacency_components(self._incidence)
         return n, _frozen(label)
 
     @property
@@ -215,12 +216,6 @@ class TriMesh:
         return int(self.component_genus.sum())
 
     @cached_property
-    def next_corner_ccw(self) -> np.ndarray:
-        """(3 nF,) int64: for corner c = 3 f + k, the next corner CCW around the same vertex
-        (-1 where the fan ends at the boundary)."""
-        return _frozen(T.corner_next_ccw(self.face_edges, self.edge_faces, self.edge_local_index))
-
-    @cached_property
     def _one_rings(self):
         arrays = T.one_rings(self.F, self.next_corner_ccw, self.n_vertices)
         return tuple(_frozen(a) for a in arrays)
@@ -248,6 +243,8 @@ class TriMesh:
         return self.one_ring_vertices[o[v]:o[v + 1]]
 
     # ---------------------------------------------------------------- geometry
+    # Set by the constructor from validation: face_area_vectors (nF, 3) = (p1-p0) x (p2-p0)
+    # and local_edge_lengths_squared (nF, 3), squared length of the edge opposite corner k.
     @cached_property
     def edge_vectors(self) -> np.ndarray:
         """(nE, 3): p_j - p_i for edge (i, j)."""
@@ -264,29 +261,25 @@ class TriMesh:
         return float(self.edge_lengths.mean())
 
     @cached_property
-    def local_edge_lengths_squared(self) -> np.ndarray:
-        """(nF, 3): squared length of the edge opposite each corner."""
-        return _frozen(G.local_edge_lengths_squared(self.V, self.F))
-
-    @cached_property
     def face_areas(self) -> np.ndarray:
         """(nF,): |t|."""
-        return _frozen(G.face_areas(self.V, self.F))
+        return _frozen(0.5 * np.sqrt(np.einsum("fi,fi->f", self.face_area_vectors,
+                                               self.face_area_vectors)))
 
     @cached_property
     def face_normals(self) -> np.ndarray:
         """(nF, 3): unit normals (outward for CCW faces)."""
-        return _frozen(G.face_normals(self.V, self.F))
+        return _frozen(self.face_area_vectors / (2.0 * self.face_areas[:, None]))
 
     @cached_property
     def corner_angles(self) -> np.ndarray:
         """(nF, 3): angle at each corner (radians)."""
-        return _frozen(G.corner_angles(self.V, self.F))
+        return _frozen(G.corner_angles_from(self.local_edge_lengths_squared, self.face_areas))
 
     @cached_property
     def cotangents(self) -> np.ndarray:
         """(nF, 3): cot of each corner angle; weighs the opposite local edge."""
-        return _frozen(G.cotangents(self.V, self.F))
+        return _frozen(G.cotangents_from(self.local_edge_lengths_squared, self.face_areas))
 
     @cached_property
     def vertex_normals(self) -> np.ndarray:

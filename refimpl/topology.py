@@ -29,7 +29,10 @@ __all__ = [
     "edge_incidence",
     "face_adjacency_components",
     "vertex_fan_count",
+    "inconsistent_edges",
     "orientation_double_cover",
+    "interior_edge_slots",
+    "edge_faces_table",
     "corner_next_ccw",
     "one_rings",
     "boundary_halfedges",
@@ -47,13 +50,17 @@ class EdgeIncidence:
     """Canonical edges and their incidence with faces (valid for any face soup).
 
     ``edges`` (nE, 2) int64, ``face_edges`` (nF, 3) int64, ``face_edge_signs`` (nF, 3) float64,
-    ``edge_face_count`` (nE,) int64: number of faces using each edge.
+    ``edge_face_count`` (nE,) int64: number of faces using each edge; ``slots_by_edge``
+    (3 nF,) int64: half-edge slots ``3 f + k`` sorted by edge, so the slots of edge e are
+    ``slots_by_edge[edge_offsets[e]:edge_offsets[e + 1]]``.
     """
 
     edges: np.ndarray
     face_edges: np.ndarray
     face_edge_signs: np.ndarray
     edge_face_count: np.ndarray
+    slots_by_edge: np.ndarray
+    edge_offsets: np.ndarray
 
 
 def edge_incidence(F: np.ndarray, n_vertices: int) -> EdgeIncidence:
@@ -67,97 +74,73 @@ def edge_incidence(F: np.ndarray, n_vertices: int) -> EdgeIncidence:
     lo = np.minimum(tail, head)
     hi = np.maximum(tail, head)
     key = lo * np.int64(n_vertices) + hi
-    order = np.argsort(key, kind="stable")
+    order = np.argsort(key)
     sorted_key = key[order]
     first = np.empty(len(key), dtype=bool)
     first[:1] = True
     np.not_equal(sorted_key[1:], sorted_key[:-1], out=first[1:])
-    edge_of_sorted = np.cumsum(first) - 1
     face_edges = np.empty(len(key), dtype=np.int64)
-    face_edges[order] = edge_of_sorted
-    uniq = sorted_key[first]
+    face_edges[order] = np.cumsum(first) - 1
+    starts = np.flatnonzero(first)
+    uniq = sorted_key[starts]
     edges = np.stack([uniq // n_vertices, uniq % n_vertices], axis=1)
     signs = np.where(tail < head, 1.0, -1.0)
-    count = np.diff(np.flatnonzero(np.append(first, True)))
+    offsets = np.append(starts, len(key)).astype(np.int64)
     return EdgeIncidence(
         edges=edges,
         face_edges=face_edges.reshape(-1, 3),
         face_edge_signs=signs.reshape(-1, 3),
-        edge_face_count=count.astype(np.int64),
+        edge_face_count=np.diff(offsets),
+        slots_by_edge=order,
+        edge_offsets=offsets,
     )
 
 
-def _edge_pairs(face_edges: np.ndarray, n_edges: int):
-    """For every edge used by exactly two faces: the two half-edge slots (3 f + k) using it.
+def interior_edge_slots(inc: EdgeIncidence):
+    """For every edge used by exactly two faces: its id and its two half-edge slots.
 
-    Returns (edge ids, slot_a, slot_b) with slot_a < slot_b. Edges used once or more than twice
-    are left out (callers validate manifoldness first).
+    Returns (edge ids, slot_a, slot_b). Edges used once (boundary) or more than twice
+    (non-manifold, rejected by validation) are left out.
     """
-    fe = face_edges.ravel()
-    order = np.argsort(fe, kind="stable")
-    count = np.bincount(fe, minlength=n_edges)
-    starts = np.concatenate([[0], np.cumsum(count)[:-1]])
-    two = np.flatnonzero(count == 2)
-    a = order[starts[two]]
-    b = order[starts[two] + 1]
-    return two, a, b
+    two = np.flatnonzero(inc.edge_face_count == 2)
+    start = inc.edge_offsets[two]
+    return two, inc.slots_by_edge[start], inc.slots_by_edge[start + 1]
 
 
-def edge_faces_table(face_edges: np.ndarray, face_edge_signs: np.ndarray, n_edges: int):
+def edge_faces_table(inc: EdgeIncidence):
     """(nE, 2) int64: the face traversing each edge low->high, and high->low (-1 if none).
 
     Also returns the matching local edge index within each face, (nE, 2), -1 if none. Assumes
     a consistently oriented manifold: each edge has at most one face of each sign.
     """
-    slots = np.arange(face_edges.size)
-    col = (face_edge_signs.ravel() < 0).astype(np.int64)
+    n_edges = len(inc.edges)
+    slots = np.arange(inc.face_edges.size)
+    col = (inc.face_edge_signs.ravel() < 0).astype(np.int64)
     table = np.full((n_edges, 2), -1, dtype=np.int64)
     local = np.full((n_edges, 2), -1, dtype=np.int64)
-    table[face_edges.ravel(), col] = slots // 3
-    local[face_edges.ravel(), col] = slots % 3
+    table[inc.face_edges.ravel(), col] = slots // 3
+    local[inc.face_edges.ravel(), col] = slots % 3
     return table, local
 
 
-def face_adjacency_components(face_edges: np.ndarray, n_edges: int):
+def face_adjacency_components(inc: EdgeIncidence):
     """Edge-connected components of faces: (n_components, label per face)."""
-    n_faces = len(face_edges)
-    _, a, b = _edge_pairs(face_edges, n_edges)
+    n_faces = len(inc.face_edges)
+    _, a, b = interior_edge_slots(inc)
     graph = sp.coo_matrix(
         (np.ones(len(a), dtype=np.int8), (a // 3, b // 3)), shape=(n_faces, n_faces)
     )
     return connected_components(graph, directed=False)
 
 
-def vertex_fan_count(F: np.ndarray, face_edges: np.ndarray, n_edges: int, n_vertices: int):
-    """Number of fans (maximal edge-connected groups of incident faces) at every vertex.
-
-    A manifold vertex has exactly one; a pinch point has more; an unreferenced vertex has none.
-    Works for any orientation: corners at the same vertex are linked across each interior edge
-    by matching vertex ids, not directions. Assumes every edge has at most two faces.
-    """
-    _, a, b = _edge_pairs(face_edges, n_edges)
-    fa, ka = np.divmod(a, 3)
-    fb, kb = np.divmod(b, 3)
-    rows, cols = [], []
-    for end in (NEXT, PREV):
-        # The corner of face fa at one end of the shared edge, and the corner of fb at the
-        # same vertex (which is either of fb's two edge ends).
-        ca = 3 * fa + end[ka]
-        v = F[fa, end[ka]]
-        kb_same = np.where(F[fb, NEXT[kb]] == v, NEXT[kb], PREV[kb])
-        rows.append(ca)
-        cols.append(3 * fb + kb_same)
-    n_corners = F.size
-    graph = sp.coo_matrix(
-        (np.ones(2 * len(a), dtype=np.int8), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(n_corners, n_corners),
-    )
-    _, label = connected_components(graph, directed=False)
-    pairs = np.unique(F.ravel() * np.int64(n_corners) + label)
-    return np.bincount(pairs // n_corners, minlength=n_vertices)
+def inconsistent_edges(inc: EdgeIncidence) -> np.ndarray:
+    """Ids of interior edges that both of their faces traverse in the same direction."""
+    e, a, b = interior_edge_slots(inc)
+    signs = inc.face_edge_signs.ravel()
+    return e[signs[a] == signs[b]]
 
 
-def orientation_double_cover(face_edges: np.ndarray, face_edge_signs: np.ndarray, n_edges: int):
+def orientation_double_cover(inc: EdgeIncidence):
     """Solve for a consistent orientation through the orientation double cover.
 
     Node ``f`` stands for face f as stored, node ``f + nF`` for it reversed. Two faces sharing
@@ -165,17 +148,15 @@ def orientation_double_cover(face_edges: np.ndarray, face_edge_signs: np.ndarray
     states that agree. A component is orientable iff ``f`` and ``f + nF`` fall in different
     components of the cover.
 
-    Returns ``(non_orientable_faces, flip, inconsistent_edges)``: faces of non-orientable
-    components; a boolean per face, True for the faces to reverse (the smaller side of each
-    component, so a mesh with two stray faces flips two, not the rest); and the ids of
-    interior edges whose two faces traverse them the same way.
+    Returns ``(non_orientable_faces, flip)``: faces of non-orientable components, and a
+    boolean per face, True for the faces to reverse (the smaller side of each component, so a
+    mesh with two stray faces flips two, not the rest).
     """
-    n_faces = len(face_edges)
-    e, a, b = _edge_pairs(face_edges, n_edges)
-    sa = face_edge_signs.ravel()[a]
-    sb = face_edge_signs.ravel()[b]
+    n_faces = len(inc.face_edges)
+    _, a, b = interior_edge_slots(inc)
+    signs = inc.face_edge_signs.ravel()
     fa, fb = a // 3, b // 3
-    same = sa == sb  # both traverse the edge the same way: one must be reversed
+    same = signs[a] == signs[b]  # both traverse the edge the same way: one must be reversed
     # consistent pair: (fa, +) ~ (fb, +) and (fa, -) ~ (fb, -); otherwise cross-link.
     u = np.concatenate([fa, fa + n_faces])
     v = np.concatenate([np.where(same, fb + n_faces, fb), np.where(same, fb, fb + n_faces)])
@@ -191,7 +172,7 @@ def orientation_double_cover(face_edges: np.ndarray, face_edge_signs: np.ndarray
         (size[flip_label] == size[keep_label]) & (flip_label < keep_label)
     )
     flip[non_orientable] = False
-    return non_orientable, flip, e[same]
+    return non_orientable, flip
 
 
 def corner_next_ccw(face_edges: np.ndarray, edge_faces: np.ndarray, edge_local: np.ndarray):
@@ -199,18 +180,39 @@ def corner_next_ccw(face_edges: np.ndarray, edge_faces: np.ndarray, edge_local: 
 
     Corner (f, k) at vertex v sees the face after f, CCW around v seen from outside, across the
     edge from v to F[f, k+2]: that edge is local edge ``k+1`` of f. Requires a consistently
-    oriented manifold mesh.
+    oriented, edge-manifold mesh.
     """
     n_faces = len(face_edges)
-    k = np.tile(np.arange(3), n_faces)
     f = np.repeat(np.arange(n_faces), 3)
-    e = face_edges[f, NEXT[k]]
+    e = face_edges[:, NEXT].ravel()
     # f traverses that edge in one direction; the face across it sits in the other column.
-    side = (edge_faces[e, 0] == f).astype(np.int64)  # column of the *other* face
-    g = edge_faces[e, side]
-    m = edge_local[e, side]
+    ef = edge_faces.ravel()
+    other = 2 * e + (ef[2 * e] == f)
+    g = ef[other]
+    m = edge_local.ravel()[other]
     # In g the edge is local edge m running v -> F[f, k+2]; its start v is corner m+1 of g.
-    return np.where(g >= 0, 3 * g + NEXT[np.maximum(m, 0)], -1)
+    nxt = 3 * g + NEXT[m]  # m = -1 where g = -1: NEXT[-1] is harmless, masked below
+    nxt[g < 0] = -1
+    return nxt
+
+
+def vertex_fan_count(F: np.ndarray, next_corner: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(nV,) int64: number of fans (maximal edge-connected groups of incident faces) at every
+    vertex, from the CCW corner map of an oriented edge-manifold mesh.
+
+    Each fan is one chain or cycle of ``next_corner``; a manifold vertex has one, a pinch point
+    several, an unreferenced vertex none.
+    """
+    has = next_corner >= 0
+    src = np.flatnonzero(has)
+    n = len(next_corner)
+    graph = sp.coo_matrix((np.ones(len(src), dtype=np.int8), (src, next_corner[has])),
+                          shape=(n, n))
+    n_fans, label = connected_components(graph, directed=False)
+    if n_fans == n_vertices:  # the common case: one fan per (referenced) vertex
+        return np.ones(n_vertices, dtype=np.int64)
+    _, corner = np.unique(label, return_index=True)
+    return np.bincount(F.ravel()[corner], minlength=n_vertices)
 
 
 def order_lists(successor: np.ndarray):

@@ -8,11 +8,12 @@ edge, a non-manifold edge before an orientation problem).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import errors as E
+from . import geometry as G
 from . import topology as T
 
 __all__ = ["ValidatedArrays", "validate"]
@@ -24,14 +25,20 @@ class ValidatedArrays:
 
     ``vertex_map`` (n_input_vertices,): new index of every input vertex, -1 for removed ones
     (identity unless ``remove_unreferenced``). ``flipped_faces``: indices of faces whose
-    orientation ``repair_orientation`` reversed (empty otherwise).
+    orientation ``repair_orientation`` reversed (empty otherwise). The remaining arrays are
+    by-products of the checks that the mesh keeps instead of recomputing.
     """
 
     V: np.ndarray
     F: np.ndarray
     incidence: T.EdgeIncidence
     vertex_map: np.ndarray
-    flipped_faces: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    flipped_faces: np.ndarray
+    edge_faces: np.ndarray
+    edge_local_index: np.ndarray
+    next_corner: np.ndarray
+    face_area_vectors: np.ndarray
+    local_edge_lengths_squared: np.ndarray
 
 
 def _as_vertex_array(V) -> np.ndarray:
@@ -55,14 +62,31 @@ def _as_face_array(F) -> np.ndarray:
     return np.ascontiguousarray(F, dtype=np.int64)
 
 
-def zero_area_faces(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Faces whose doubled area |(p1-p0) x (p2-p0)| is at rounding level: below
-    16 eps times the squared longest edge. Needle triangles far above rounding level are kept;
-    they are valid input, only badly conditioned."""
-    P = V[F]
-    cross = np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
-    l2 = np.max(np.sum((P[:, [1, 2, 0]] - P) ** 2, axis=2), axis=1)
-    return np.flatnonzero(cross <= 16.0 * np.finfo(np.float64).eps * l2)
+def zero_area_faces(area_vectors: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """Faces whose doubled area |(p1-p0) x (p2-p0)| is at rounding level: below 16 eps times
+    the squared longest edge. Needle triangles above rounding level are valid input (only
+    badly conditioned) and are kept."""
+    double_area2 = np.einsum("fi,fi->f", area_vectors, area_vectors)
+    threshold = 16.0 * np.finfo(np.float64).eps * l2.max(axis=1)
+    return np.flatnonzero(double_area2 <= threshold * threshold)
+
+
+def duplicate_faces(F: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Faces whose vertex set equals that of an earlier face (any order or orientation)."""
+    S = np.sort(F, axis=1)
+    if n_vertices < 2**21:  # three indices pack into one int64: sort keys, not rows
+        key = (S[:, 0] * n_vertices + S[:, 1]) * n_vertices + S[:, 2]
+        order = np.argsort(key, kind="stable")
+        repeat = key[order][1:] == key[order][:-1]
+        return np.sort(order[1:][repeat])
+    _, first, inverse = np.unique(S, axis=0, return_index=True, return_inverse=True)
+    return np.flatnonzero(first[inverse.ravel()] != np.arange(len(F)))
+
+
+def dup_first(F: np.ndarray, face: int) -> int:
+    """The first face with the same vertex set as ``face``."""
+    same = (np.sort(F, axis=1) == np.sort(F[face])).all(axis=1)
+    return int(np.flatnonzero(same)[0])
 
 
 def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: bool = False):
@@ -83,14 +107,11 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
     bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
     if len(bad):
         raise E.RepeatedVertexFaceError.listing("faces that repeat a vertex", bad)
-    key = np.sort(F, axis=1)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    dup = np.flatnonzero(first[inverse] != np.arange(len(F)))
+    dup = duplicate_faces(F, len(V))
     if len(dup):
         raise E.DuplicateFaceError.listing(
             "faces that repeat an earlier face's vertices", dup,
-            detail=f"face {dup[0]} repeats face {first[inverse[dup[0]]]}",
+            detail=f"face {dup[0]} repeats face {dup_first(F, dup[0])}",
         )
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
@@ -104,7 +125,9 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         vertex_map = np.where(used, np.cumsum(used) - 1, -1)
         V = V[used]
         F = vertex_map[F]
-    bad = zero_area_faces(V, F)
+    area_vectors = G.face_area_vectors(V, F)
+    l2 = G.local_edge_lengths_squared(V, F)
+    bad = zero_area_faces(area_vectors, l2)
     if len(bad):
         raise E.ZeroAreaFaceError.listing("faces with zero area (collinear corners)", bad)
     inc = T.edge_incidence(F, len(V))
@@ -115,38 +138,41 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
             detail=f"edge {tuple(_original(inc.edges[bad[0]], vertex_map).tolist())} has "
             f"{inc.edge_face_count[bad[0]]} faces",
         )
-    fans = T.vertex_fan_count(F, inc.face_edges, len(inc.edges), len(V))
+    flipped = np.empty(0, dtype=np.int64)
+    wrong_way = T.inconsistent_edges(inc)
+    if len(wrong_way):
+        non_orientable, flip = T.orientation_double_cover(inc)
+        if len(non_orientable):
+            raise E.NonOrientableError.listing(
+                "faces in non-orientable components (no consistent orientation exists)",
+                non_orientable,
+            )
+        flipped = np.flatnonzero(flip)
+        if not repair_orientation:
+            err = E.InconsistentOrientationError.listing(
+                "interior edges traversed in the same direction by both faces",
+                _original(inc.edges[wrong_way], vertex_map),
+                detail=f"reversing {len(flipped)} faces (first: {flipped[:8].tolist()}) fixes "
+                "it; pass repair_orientation=True to do so",
+            )
+            err.faces_to_flip = flipped
+            raise err
+        F = F.copy()
+        F[flipped] = F[flipped][:, [0, 2, 1]]
+        area_vectors[flipped] *= -1.0
+        l2[flipped] = l2[flipped][:, [0, 2, 1]]
+        inc = T.edge_incidence(F, len(V))
+    edge_faces, edge_local = T.edge_faces_table(inc)
+    next_corner = T.corner_next_ccw(inc.face_edges, edge_faces, edge_local)
+    fans = T.vertex_fan_count(F, next_corner, len(V))
     bad = np.flatnonzero(fans > 1)
     if len(bad):
         raise E.NonManifoldVertexError.listing(
             "non-manifold (pinched) vertices whose faces form several fans",
             _original(bad, vertex_map),
         )
-    non_orientable, flip, inconsistent = T.orientation_double_cover(
-        inc.face_edges, inc.face_edge_signs, len(inc.edges)
-    )
-    if len(non_orientable):
-        raise E.NonOrientableError.listing(
-            "faces in non-orientable components (no consistent orientation exists)",
-            non_orientable,
-        )
-    flipped = np.flatnonzero(flip)
-    if len(inconsistent):
-        if not repair_orientation:
-            err = E.InconsistentOrientationError.listing(
-                "interior edges traversed in the same direction by both faces",
-                _original(inc.edges[inconsistent], vertex_map),
-                detail=f"reversing {len(flipped)} faces (first: {flipped[:8].tolist()}) fixes it;"
-                " pass repair_orientation=True to do so",
-            )
-            err.faces_to_flip = flipped
-            raise err
-        F = F.copy()
-        F[flipped] = F[flipped][:, [0, 2, 1]]
-        inc = T.edge_incidence(F, len(V))
-    else:
-        flipped = np.empty(0, dtype=np.int64)
-    return ValidatedArrays(V, F, inc, vertex_map, flipped)
+    return ValidatedArrays(V, F, inc, vertex_map, flipped, edge_faces, edge_local,
+                           next_corner, area_vectors, l2)
 
 
 def _original(new_indices: np.ndarray, vertex_map: np.ndarray) -> np.ndarray:
