@@ -1,0 +1,161 @@
+"""Scalar (0-form) operators on vertices: the cotan Laplacian and mass matrices.
+
+Both are assembled from the P1 element kernels that ``chapters/00_conventions.py``
+derives in sympy and emits to :mod:`refimpl._generated.p1`.
+
+Conventions (chapter 00): the Laplacian is positive semi-definite, i.e.
+``L = -igl.cotmatrix(V, F)``; matrices are ``scipy.sparse.csr_matrix`` with sorted
+indices, applied with ``@``; vertex ``i`` is row/column ``i``.
+
+Meshes are duck-typed: anything with ``V`` (nV, 3) float64, ``F`` (nF, 3) int64
+(counter-clockwise seen from outside), ``edges`` (nE, 2) canonical ``i < j`` in
+lexicographic order and ``face_edges`` (nF, 3) (local edge k opposite corner k)
+works; :class:`refimpl.TriMesh` provides all four.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+
+from ._generated import p1
+
+__all__ = ["cotan_laplacian", "mass_matrix", "MASS_KINDS"]
+
+MASS_KINDS = ("galerkin", "barycentric", "voronoi", "mixed")
+
+# local edge k joins corner NEXT[k] to corner PREV[k]
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+_DIAG = np.arange(3)
+
+
+def _corners(mesh) -> np.ndarray:
+    """(nF, 3, 3) corner positions P[f, k] = V[F[f, k]], the kernels' input."""
+    return np.asarray(mesh.V, dtype=np.float64)[np.asarray(mesh.F)]
+
+
+def _n_vertices(mesh) -> int:
+    return int(np.asarray(mesh.V).shape[0])
+
+
+def _diagonal(values: np.ndarray) -> sps.csr_matrix:
+    n = len(values)
+    idx = np.arange(n, dtype=np.int32 if n < 2**31 else np.int64)
+    indptr = np.arange(n + 1, dtype=idx.dtype)
+    return sps.csr_matrix((values, idx, indptr), shape=(n, n))
+
+
+def _assemble_symmetric(mesh, local: np.ndarray) -> sps.csr_matrix:
+    """Sum symmetric (nF, 3, 3) element matrices into an (nV, nV) CSR matrix.
+
+    Each undirected edge receives the element entries of the local edges that
+    map to it, so the structure is built once per edge: the strictly upper
+    triangle comes straight from the lexicographically sorted edge list (already
+    in CSR order, no sort needed), the lower triangle is its transpose.
+    """
+    F = np.asarray(mesh.F)
+    edges = np.asarray(mesh.edges)
+    face_edges = np.asarray(mesh.face_edges)
+    n = _n_vertices(mesh)
+    n_e = len(edges)
+    off = np.bincount(
+        face_edges.ravel(), weights=local[:, _NEXT, _PREV].ravel(), minlength=n_e
+    )
+    diag = np.bincount(F.ravel(), weights=local[:, _DIAG, _DIAG].ravel(), minlength=n)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(edges[:, 0], minlength=n), out=indptr[1:])
+    upper = sps.csr_matrix((off, edges[:, 1], indptr), shape=(n, n))
+    out = (upper + upper.T.tocsr() + _diagonal(diag)).tocsr()
+    out.sort_indices()
+    return out
+
+
+def cotan_laplacian(mesh) -> sps.csr_matrix:
+    """Conforming (P1) cotan Laplacian, positive semi-definite.
+
+    Notes Part I §3, Eq. 11: ``(L f)_i = Σ_j ½ (cot α_ij + cot β_ij)(f_i − f_j)``,
+    assembled from the element stiffness ``∫_t ∇φ_i · ∇φ_j dA`` (kernel
+    ``p1_stiffness``; its off-diagonal entries are ``−½ cot`` of the opposite angle).
+
+    Parameters
+    ----------
+    mesh : TriMesh or duck-typed mesh with ``V``, ``F``, ``edges``, ``face_edges``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (nV, nV), float64
+        Symmetric, ``L @ 1 = 0``, ``fᵀ L f = ∫ |∇f|² dA ≥ 0`` (twice the Dirichlet
+        energy). Off-diagonal entries are ``−½(cot α + cot β)`` (negative on a
+        Delaunay mesh); dimensionless (scale-invariant in 2D). Equals
+        ``-igl.cotmatrix(V, F)``. On a boundary edge only the one existing angle
+        contributes (natural, i.e. Neumann, boundary condition).
+    """
+    return _assemble_symmetric(mesh, p1.p1_stiffness(_corners(mesh)))
+
+
+def _mixed_corner_areas(P: np.ndarray) -> np.ndarray:
+    """(nF, 3) Meyer et al. 2003 mixed Voronoi areas of the three corners of each face.
+
+    Non-obtuse faces: the circumcentric cells. A face obtuse at corner k gives
+    |t|/2 to corner k and |t|/4 to the other two. Obtuseness is the sign of
+    (p_{k+1} − p_k)·(p_{k+2} − p_k) < 0, the same test libigl makes on cosines
+    (exact right angles count as non-obtuse in both).
+    """
+    circ = p1.circumcentric_areas(P)
+    a = P[:, _NEXT] - P
+    b = P[:, _PREV] - P
+    obtuse = np.einsum("fki,fki->fk", a, b) < 0.0
+    area = 0.5 * np.linalg.norm(np.cross(a[:, 0], b[:, 0]), axis=1)
+    split = np.where(obtuse, 0.5, 0.25) * area[:, None]
+    return np.where(obtuse.any(axis=1)[:, None], split, circ)
+
+
+def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
+    """Vertex mass matrix (the inner product of P1 / vertex functions).
+
+    Parameters
+    ----------
+    mesh : TriMesh or duck-typed mesh with ``V``, ``F`` (and ``edges``,
+        ``face_edges`` for ``"galerkin"``).
+    kind : {"galerkin", "barycentric", "voronoi", "mixed"}
+        * ``"galerkin"``: the consistent P1 mass ``M_ij = ∫ φ_i φ_j dA``, per face
+          ``|t|/12 · [[2,1,1],[1,2,1],[1,1,2]]`` (kernel ``p1_mass``); sparse with
+          the Laplacian's pattern. This is the ``⟨⟨·,·⟩⟩`` of vertex functions that
+          makes ``fᵀ L f = ∫|∇f|²`` a Galerkin pair (notes Part I §2–3).
+        * ``"barycentric"``: diagonal, ``a_i = Σ_{t ∋ i} |t|/3`` (the row sums of
+          the Galerkin mass); ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_BARYCENTRIC)``.
+        * ``"voronoi"``: diagonal, signed circumcentric dual areas
+          ``Σ_t (|e_{k+1}|² cot θ_{k+1} + |e_{k+2}|² cot θ_{k+2}) / 8`` — the DEC
+          Hodge star ``⋆0`` of notes Part II; entries can be ≤ 0 near obtuse
+          triangles (then it is not a valid mass).
+        * ``"mixed"``: diagonal, the mixed Voronoi area of Meyer et al. 2003
+          (circumcentric on non-obtuse faces; on a face obtuse at corner k,
+          ``|t|/2`` to k and ``|t|/4`` to the others); always positive; equals
+          ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (nV, nV), float64
+        Symmetric, area units (length²); every kind sums (over all entries) to
+        the total surface area.
+
+    Raises
+    ------
+    ValueError
+        For a ``kind`` not in :data:`MASS_KINDS`.
+    """
+    if kind not in MASS_KINDS:
+        raise ValueError(f"unknown mass matrix kind {kind!r}; valid kinds: {', '.join(MASS_KINDS)}")
+    P = _corners(mesh)
+    if kind == "galerkin":
+        return _assemble_symmetric(mesh, p1.p1_mass(P))
+    F = np.asarray(mesh.F)
+    if kind == "barycentric":
+        # The Galerkin element's row sums are |t|/3: lumping is exact here.
+        per_corner = p1.p1_mass(P).sum(axis=2).ravel()
+    elif kind == "voronoi":
+        per_corner = p1.circumcentric_areas(P).ravel()
+    else:
+        per_corner = _mixed_corner_areas(P).ravel()
+    return _diagonal(np.bincount(F.ravel(), weights=per_corner, minlength=_n_vertices(mesh)))
