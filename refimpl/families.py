@@ -176,7 +176,7 @@ def annulus(r_in: float = 0.5, r_out: float = 1.0, n_rings: int = 8) -> TriMesh:
 
 
 def genus2(h: float = 0.1, thickness: float = 0.5) -> TriMesh:
-    """A closed genus-2 surface: the smooth implicit surface z^2 = c^2 phi(x, y) where
+    """A closed genus-2 surface (h <= 0.2): the smooth implicit surface z^2 = c^2 phi(x, y) where
     phi = (1 - x^2/4 - y^2) ((x-1)^2 + y^2 - 0.16) ((x+1)^2 + y^2 - 0.16) is positive exactly
     on an ellipse with two round holes. It is the double of that planar domain (two sheets
     z = +-c sqrt(phi) glued along the three boundary curves), so chi = 2 chi(domain) = -2.
@@ -197,8 +197,22 @@ def genus2(h: float = 0.1, thickness: float = 0.5) -> TriMesh:
     t = 2 * np.pi * np.arange(n_e) / n_e
     ellipse = np.stack([2.0 * np.cos(t), np.sin(t)], axis=1)
     bnd = [ellipse] + [_circle(rho, h, c) for c in holes]
-    P, F = _planar_mesh(_planar_points(bnd, inside, h), inside)
     n_b = sum(len(b) for b in bnd)  # boundary points come first and survive remapping in order
+    pts = _planar_points(bnd, inside, h)
+    for _ in range(8):  # a few rounds; each splits the chords found in the previous one
+        P, F = _planar_mesh(pts, inside)
+        # An interior edge joining two boundary points would be shared by both sheets after
+        # gluing (four faces): split such chords until there are none.
+        inc = edge_incidence(F, len(P))
+        chord = (inc.edge_face_count == 2) & (inc.edges < n_b).all(axis=1)
+        if not chord.any():
+            break
+        pts = np.vstack([P, 0.5 * (P[inc.edges[chord, 0]] + P[inc.edges[chord, 1]])])
+    inc = edge_incidence(F, len(P))
+    rim = inc.edges[inc.edge_face_count == 1]
+    if chord.any() or len(rim) != n_b or not (rim < n_b).all():
+        raise ValueError(f"genus2: h={h} is too coarse to resolve the three boundary curves; "
+                         "use h <= 0.2")
     n = len(P)
     c = thickness / np.sqrt(phi(np.zeros((1, 2))))[0]
     z = c * np.sqrt(np.maximum(phi(P), 0.0))

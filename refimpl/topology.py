@@ -302,13 +302,12 @@ def boundary_loops(halfedges: np.ndarray, n_vertices: int):
     """
     if len(halfedges) == 0:
         return ()
-    tail, head_v = halfedges[:, 0], halfedges[:, 1]
-    nodes = tail
+    # Number the nodes by tail vertex so that "smallest node" means "smallest vertex".
+    halfedges = halfedges[np.argsort(halfedges[:, 0])]
+    nodes, head_v = halfedges[:, 0], halfedges[:, 1]
     local = np.full(n_vertices, -1, dtype=np.int64)
     local[nodes] = np.arange(len(nodes))
-    succ = local[head_v]
-    head, pos = order_lists(succ)
-    order = np.lexsort((pos, nodes[head]))
-    loop_vertices = nodes[order]
+    head, pos = order_lists(local[head_v])
+    order = np.lexsort((pos, head))
     starts = np.flatnonzero(pos[order] == 0)
-    return tuple(np.split(loop_vertices, starts[1:]))
+    return tuple(np.split(nodes[order], starts[1:]))
