@@ -108,6 +108,13 @@ def _printer() -> _Printer:
     return _Printer(dict(PRINTER_SETTINGS))
 
 
+def _print(printer: _Printer, expr, kernel: str) -> str:
+    try:
+        return printer.doprint(expr)
+    except sympy.printing.codeprinter.PrintMethodNotImplementedError as exc:
+        raise ValueError(f"kernel {kernel}: cannot print with numpy only ({exc})") from exc
+
+
 @dataclass(frozen=True)
 class ArrayInput:
     """One array argument of a kernel.
@@ -281,12 +288,12 @@ def _render_kernel(kernel: Kernel) -> tuple[str, set[str]]:
             sub = "".join(f", {i}" for i in idx)
             lines.append(f"        {sym.name} = {a.name}[_s:_e{sub}]")
     for sym, sub_expr in kernel.intermediates:
-        lines.append(f"        {sym.name} = {printer.doprint(sub_expr)}")
+        lines.append(f"        {sym.name} = {_print(printer, sub_expr, kernel.name)}")
     for sym, sub_expr in replacements:
-        lines.append(f"        {sym.name} = {printer.doprint(sub_expr)}")
+        lines.append(f"        {sym.name} = {_print(printer, sub_expr, kernel.name)}")
     for idx, e in zip(out_idx, reduced):
         sub = "".join(f", {i}" for i in idx)
-        lines.append(f"        _out[_s:_e{sub}] = {printer.doprint(e)}")
+        lines.append(f"        _out[_s:_e{sub}] = {_print(printer, e, kernel.name)}")
     lines.append(f"    return _out.reshape(_batch + {_tuple_str(out_shape)})" if out_shape else "    return _out.reshape(_batch)")
     mods = set(printer.module_imports)
     if mods - {"numpy"}:

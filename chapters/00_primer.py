@@ -1,0 +1,235 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # 00 · Primer: the four parts of a covariant derivative
+#
+# The Introduction of the notes (§3.4) splits the covariant derivative of a
+# tangent field into four pieces (Eq. 4), regroups them into a holomorphic and
+# an anti-holomorphic part, and from there writes the Dirichlet energy as a sum
+# of two energies (Eq. 5) whose difference is a boundary term plus a curvature
+# term (Eq. 6). Later chapters discretize every one of these objects, so their
+# constants and signs have to be right. Here we check them where nothing can
+# hide: in the flat plane, where the Levi-Civita derivative of a field is its
+# ordinary Jacobian and Gaussian curvature vanishes, for polynomial fields with
+# *symbolic* coefficients — so each identity is proved for a whole family of
+# fields, not sampled at a few.
+#
+# Our reading of the symbols, fixed once:
+#
+# * `u = (u1, u2)`, and `∇u` is the matrix `G` with `G[r, c] = ∂u_r/∂x_c`, so
+#   that the directional derivative is `∇_w u = G w`;
+# * `div u = ∂x u1 + ∂y u2` and `curl u = ∂x u2 − ∂y u1` (counter-clockwise
+#   positive: the rotation field `(−y, x)` has curl `+2`);
+# * `J = [[0, −1], [1, 0]]` (quarter turn), `F = [[1, 0], [0, −1]]` (reflection).
+#
+# What we find is collected in `chapters/errata.md` (entries E2–E4); the
+# assertions below are the proofs, and `tests/test_conventions.py` re-runs this
+# chapter.
+
+# %%
+import itertools
+
+import sympy as sp
+
+from refimpl.codegen import emit
+
+CHECKS = not emit.codegen_only()  # nothing here feeds the emitter
+
+x, y = sp.symbols("x y", real=True)
+I2, J, Fm = sp.eye(2), sp.Matrix([[0, -1], [1, 0]]), sp.Matrix([[1, 0], [0, -1]])
+
+
+def poly_field(degree, name):
+    """A planar field whose components are general polynomials of `degree`."""
+    comps = []
+    for c in (1, 2):
+        coeffs = [sp.Symbol(f"{name}{c}_{i}{j}", real=True)
+                  for i in range(degree + 1) for j in range(degree + 1 - i)]
+        monos = [x**i * y**j for i in range(degree + 1) for j in range(degree + 1 - i)]
+        comps.append(sum(a * m for a, m in zip(coeffs, monos)))
+    return sp.Matrix(comps)
+
+
+def jac(u):
+    return u.jacobian([x, y])
+
+
+def div(u):
+    return sp.diff(u[0], x) + sp.diff(u[1], y)
+
+
+def curl(u, sign=1):
+    return sign * (sp.diff(u[1], x) - sp.diff(u[0], y))
+
+
+def is_zero(m):
+    return sp.expand(m) == (sp.zeros(*m.shape) if hasattr(m, "shape") else 0)
+
+
+# %% [markdown]
+# ## Eq. 4 as printed, and as it has to read
+#
+# Eq. 4 claims `∇u = ½[I div u + J curl u + F div(Fu) + JF curl(Fu)]`. We
+# evaluate the right-hand side for a general cubic field and compare it with
+# `G`, and also with `Gᵀ` and with the clockwise curl, in case the notes meant
+# one of those readings.
+
+# %%
+if CHECKS:
+    u = poly_field(3, "a")
+    G = jac(u)
+    Fu = Fm * u
+
+    def eq4(last, sign):
+        return (I2 * div(u) + J * curl(u, sign) + Fm * div(Fu) + last * curl(Fu, sign)) / 2
+
+    readings = {}
+    for (lname, last), sign, (gname, target) in itertools.product(
+        (("JF", J * Fm), ("FJ", Fm * J)), (1, -1), (("G", G), ("G^T", G.T))
+    ):
+        readings[(lname, "ccw" if sign == 1 else "cw", gname)] = is_zero(eq4(last, sign) - target)
+    for k, ok in readings.items():
+        print(f"last term {k[0]}, curl {k[1]:3s}, compared with {k[2]:3s}: {'holds' if ok else 'fails'}")
+    assert not readings[("JF", "ccw", "G")]       # as printed, our reading: wrong
+    assert readings[("FJ", "ccw", "G")]           # E2: the last factor is F J = -J F
+    assert readings[("JF", "cw", "G^T")]          # the printed form needs both other conventions
+
+# %% [markdown]
+# As printed, Eq. 4 is false under the reading above: the last term has the
+# wrong sign. It holds with `F J` (`= −J F`) in place of `J F`, or — leaving the
+# formula alone — only if `∇u` means the transposed Jacobian *and* curl is
+# taken clockwise. We keep the natural conventions and use
+#
+# `∇u = ½[I div u + J curl u + F div(Fu) + F J curl(Fu)]`  (erratum E2).
+#
+# The corrected form is also the only one consistent with the next line of the
+# notes, once its typo is fixed (`∇u = ∂u + F ∂̄u`; the notes print `∂` twice):
+# with `∂u = ½(I div u + J curl u)` and `∂̄u = ½(I div(Fu) + J curl(Fu))`, the
+# product `F ∂̄u` produces exactly `F J curl(Fu)`.
+
+# %%
+if CHECKS:
+    d_u = (I2 * div(u) + J * curl(u)) / 2
+    dbar_u = (I2 * div(Fu) + J * curl(Fu)) / 2
+    assert is_zero(d_u + Fm * dbar_u - G)  # ∇u = ∂u + F ∂̄u
+    # Only the J term is antisymmetric: the other three are symmetric matrices.
+    for term in (I2 * div(u), Fm * div(Fu), Fm * J * curl(Fu)):
+        assert is_zero(term - term.T)
+    assert is_zero(J * curl(u) + (J * curl(u)).T)
+
+# %% [markdown]
+# ## The complex picture
+#
+# Encode vectors as `a + i b` and the matrices `αI + βJ` as `α + iβ`. With
+# `z = x + i y`, `u = u1 + i u2` and the Wirtinger derivatives
+# `∂_z = ½(∂x − i ∂y)`, `∂_z̄ = ½(∂x + i ∂y)`:
+#
+# * `∂_z u = ½(div u + i curl u)` is the complex number of the matrix `∂u`;
+# * `∂_z̄ u = ½(div(Fu) − i curl(Fu))` is the **conjugate** of the complex
+#   number of `∂̄u`;
+# * the directional derivative is `∇_w u = (∂_z u) w + (∂_z̄ u) w̄`.
+#
+# So "J becomes i, F becomes conjugation" (end of §3.4) works, with the
+# conjugation landing on `∂̄u` as well as on `w`.
+
+# %%
+if CHECKS:
+    uc = u[0] + sp.I * u[1]
+    dz = (sp.diff(uc, x) - sp.I * sp.diff(uc, y)) / 2
+    dzbar = (sp.diff(uc, x) + sp.I * sp.diff(uc, y)) / 2
+    assert is_zero(dz - (div(u) + sp.I * curl(u)) / 2)
+    assert is_zero(dzbar - (div(Fu) - sp.I * curl(Fu)) / 2)
+    w1, w2 = sp.symbols("w1 w2", real=True)
+    Gw = G * sp.Matrix([w1, w2])
+    assert is_zero(Gw[0] + sp.I * Gw[1] - (dz * (w1 + sp.I * w2) + dzbar * (w1 - sp.I * w2)))
+
+# %% [markdown]
+# ## Eq. 5: the energy constants
+#
+# Pointwise, with the Frobenius norm `|A|² = Σ A_rc²` (the norm for which
+# `|∇u|²` is the usual sum of squared partials), the four matrices `I, J, F,
+# FJ` are orthogonal with squared norm 2 each, so
+#
+# `|∇u|² = ½(div² u + curl² u) + ½(div²(Fu) + curl²(Fu))`
+#
+# and `|∂u|² = ½(div² u + curl² u)`, `|∂̄u|² = ½(div²(Fu) + curl²(Fu))`. With
+# `E_D = ½∫|∇u|²` and `E_A = ½∫(div² + curl²)` as printed, the claimed split
+# `E_D = ½(E_A + E_H)` holds exactly when `E_H = ∫|∂̄u|²` is read with the
+# **Frobenius** norm of the matrix `∂̄u`. Read with the modulus of its complex
+# number (which is half as large squared), the split would become
+# `E_D = ½E_A + E_H`. In complex terms the consistent constants are
+# `E_A = 2∫|∂_z u|²`, `E_H = 2∫|∂_z̄ u|²`, `E_D = ∫(|∂_z u|² + |∂_z̄ u|²)`
+# (erratum E3). We check pointwise, then integrate over the unit square.
+
+# %%
+if CHECKS:
+    frob = lambda A: sum(a**2 for a in A)  # noqa: E731
+    assert is_zero(frob(G) - (div(u) ** 2 + curl(u) ** 2) / 2 - (div(Fu) ** 2 + curl(Fu) ** 2) / 2)
+    assert is_zero(frob(dbar_u) - (div(Fu) ** 2 + curl(Fu) ** 2) / 2)
+    assert is_zero(frob(d_u) - 2 * (dz * sp.conjugate(dz)))
+    assert is_zero(frob(dbar_u) - 2 * (dzbar * sp.conjugate(dzbar)))
+
+    v = poly_field(2, "b")  # integrals: keep the degree low so sympy stays fast
+    Gv, Fv = jac(v), Fm * v
+
+    def square(f):
+        return sp.integrate(sp.integrate(sp.expand(f), (x, 0, 1)), (y, 0, 1))
+
+    E_D = square(frob(Gv)) / 2
+    E_A = square(div(v) ** 2 + curl(v) ** 2) / 2
+    dbar_v = (I2 * div(Fv) + J * curl(Fv)) / 2
+    E_H = square(frob(dbar_v))
+    assert sp.expand(E_D - (E_A + E_H) / 2) == 0
+    E_H_modulus = square(((div(Fv) / 2) ** 2 + (curl(Fv) / 2) ** 2))
+    assert sp.expand(E_D - (E_A / 2 + E_H_modulus)) == 0  # the other reading's split
+
+# %% [markdown]
+# ## Eq. 6 in the plane
+#
+# With `K = 0`, Eq. 6 says `E_A − E_H` is a boundary term. Indeed
+# `E_A − E_H = ½∫[(div² + curl²)(u) − (div² + curl²)(Fu)] = 2∫ det ∇u`, and the
+# Jacobian determinant is a divergence, `det ∇u = ∂x(u1 ∂y u2) − ∂y(u1 ∂x u2)`.
+# Green's theorem turns it into `2∮ u1 du2 = ∮ (u1 du2 − u2 du1)`, i.e.
+#
+# `E_A − E_H = ∮_∂M u × ∂_s u ds`,
+#
+# with the boundary traversed counter-clockwise, `s` its arclength and
+# `a × b = a1 b2 − a2 b1`. The notes write the integrand as `u × (∇u)` with
+# `dA`; it is a line integral of `u` crossed with its derivative *along the
+# boundary* (erratum E4; constant 1 and sign confirmed). We check it on the
+# unit square, side by side, and then for a compactly supported field (a
+# polynomial times the bump `(1−x²)²(1−y²)²` on `[−1, 1]²`), where the boundary
+# term vanishes and the two energies agree.
+
+# %%
+if CHECKS:
+    assert is_zero(Gv.det() - (sp.diff(v[0] * sp.diff(v[1], y), x) - sp.diff(v[0] * sp.diff(v[1], x), y)))
+    s_ = sp.symbols("s", real=True)
+    # counter-clockwise sides of the unit square: (start, unit tangent)
+    sides = [((0, 0), (1, 0)), ((1, 0), (0, 1)), ((1, 1), (-1, 0)), ((0, 1), (0, -1))]
+    boundary = 0
+    for (x0, y0), (tx, ty) in sides:
+        sub = {x: x0 + s_ * tx, y: y0 + s_ * ty}
+        vs = v.subs(sub)
+        dv = sp.diff(vs, s_)
+        boundary += sp.integrate(sp.expand(vs[0] * dv[1] - vs[1] * dv[0]), (s_, 0, 1))
+    assert sp.expand((E_A - E_H) - boundary) == 0
+
+    bump = (1 - x**2) ** 2 * (1 - y**2) ** 2
+    wc = bump * sp.Matrix([1 + 2 * x - y**2, x * y - 3 * y])
+    Gw_, Fw_ = jac(wc), Fm * wc
+
+    def box(f):
+        return sp.integrate(sp.integrate(sp.expand(f), (x, -1, 1)), (y, -1, 1))
+
+    E_A_c = box(div(wc) ** 2 + curl(wc) ** 2) / 2
+    E_H_c = box(div(Fw_) ** 2 + curl(Fw_) ** 2) / 2
+    assert E_A_c == E_H_c and E_A_c > 0
+    print("compactly supported field: E_A = E_H =", E_A_c)
