@@ -18,6 +18,7 @@ from .topology import NEXT, PREV
 
 __all__ = [
     "cross",
+    "area_vectors_and_lengths",
     "corner_vectors",
     "corner_angles_from",
     "cotangents_from",
@@ -69,6 +70,15 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """(nF, 3): unit normals, right-handed with the face's vertex order."""
     n = face_area_vectors(V, F)
     return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def area_vectors_and_lengths(V: np.ndarray, F: np.ndarray):
+    """Both ``face_area_vectors`` and ``local_edge_lengths_squared`` from one gather of the
+    corner positions (what validation needs; the gathers dominate on large meshes)."""
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    e0, e1, e2 = p2 - p1, p0 - p2, p1 - p0  # edge opposite corner k, in traversal direction
+    l2 = np.stack([np.einsum("fi,fi->f", e, e) for e in (e0, e1, e2)], axis=1)
+    return cross(e2, -e1), l2
 
 
 def local_edge_lengths_squared(V: np.ndarray, F: np.ndarray) -> np.ndarray:

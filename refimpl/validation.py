@@ -83,6 +83,17 @@ def duplicate_faces(F: np.ndarray, n_vertices: int) -> np.ndarray:
     return np.flatnonzero(first[inverse.ravel()] != np.arange(len(F)))
 
 
+def _has_pillow(inc: T.EdgeIncidence) -> bool:
+    """True if some face's three neighbours across its edges are one and the same face."""
+    _, a, b = T.interior_edge_slots(inc)
+    other = np.full(inc.face_edges.size, -1, dtype=np.int64)
+    other[a] = b // 3
+    other[b] = a // 3
+    other = other.reshape(-1, 3)
+    return bool(((other[:, 0] >= 0) & (other[:, 0] == other[:, 1])
+                 & (other[:, 1] == other[:, 2])).any())
+
+
 def dup_first(F: np.ndarray, face: int) -> int:
     """The first face with the same vertex set as ``face``."""
     same = (np.sort(F, axis=1) == np.sort(F[face])).all(axis=1)
@@ -107,12 +118,6 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
     bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
     if len(bad):
         raise E.RepeatedVertexFaceError.listing("faces that repeat a vertex", bad)
-    dup = duplicate_faces(F, len(V))
-    if len(dup):
-        raise E.DuplicateFaceError.listing(
-            "faces that repeat an earlier face's vertices", dup,
-            detail=f"face {dup[0]} repeats face {dup_first(F, dup[0])}",
-        )
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
     vertex_map = np.arange(len(V))
@@ -125,13 +130,22 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         vertex_map = np.where(used, np.cumsum(used) - 1, -1)
         V = V[used]
         F = vertex_map[F]
-    area_vectors = G.face_area_vectors(V, F)
-    l2 = G.local_edge_lengths_squared(V, F)
+    area_vectors, l2 = G.area_vectors_and_lengths(V, F)
     bad = zero_area_faces(area_vectors, l2)
     if len(bad):
         raise E.ZeroAreaFaceError.listing("faces with zero area (collinear corners)", bad)
     inc = T.edge_incidence(F, len(V))
     bad = np.flatnonzero(inc.edge_face_count > 2)
+    # Duplicate faces make their edges over-full, or (as an isolated two-face "pillow") leave
+    # both faces sharing all three edges with each other; only then is the sort-based check
+    # run, so that duplicates are reported as such and not as non-manifold edges.
+    if len(bad) or _has_pillow(inc):
+        dup = duplicate_faces(F, len(V))
+        if len(dup):
+            raise E.DuplicateFaceError.listing(
+                "faces that repeat an earlier face's vertices", dup,
+                detail=f"face {dup[0]} repeats face {dup_first(F, dup[0])}",
+            )
     if len(bad):
         raise E.NonManifoldEdgeError.listing(
             "edges shared by more than two faces", _original(inc.edges[bad], vertex_map),

@@ -175,3 +175,16 @@ def test_immutable():
         m.face_areas[0] = 1.0
     with pytest.raises(ValueError):
         m.edges[0, 0] = 1
+
+
+def test_duplicate_pillow_and_duplicate_inside_closed_mesh():
+    # An isolated pair of identical triangles (opposite orientations) closes up into a
+    # "pillow": every edge has exactly two faces, so only the duplicate check can catch it.
+    V = SQUARE_V[:3]
+    with pytest.raises(refimpl.DuplicateFaceError, match="face 1 repeats face 0"):
+        TriMesh(V, [[0, 1, 2], [0, 2, 1]])
+    # A duplicated face of a closed tetrahedron over-fills its edges: still a duplicate error.
+    tet_f = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    tet_v = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    with pytest.raises(refimpl.DuplicateFaceError, match="face 4 repeats face 3"):
+        TriMesh(tet_v, tet_f + [[3, 2, 1]])
