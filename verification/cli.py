@@ -59,7 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def print_list(out=sys.stdout) -> None:
+def print_list(out=None) -> None:
+    out = out or sys.stdout
     print("checks:", file=out)
     for c in ALL_CHECKS:
         variants = [",".join(f"{k}={v}" for k, v in p.items()) for p in c.variants() if p]

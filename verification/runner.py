@@ -57,9 +57,11 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     implementation × each variant; studies run per implementation × variant. A case that fails
     to load yields one failed ``load`` result and nothing else.
     """
-    cases = list(cases)
     mesh_checks = [c for c in checks if c.scope == "mesh"]
     studies = [c for c in checks if c.scope == "study"]
+    # Loading a mesh is itself a check (the "load" result), but only worth its time when
+    # per-mesh checks will use it.
+    cases = list(cases) if mesh_checks else []
     per_case = 1 + len(impls) * sum(len(c.variants()) for c in mesh_checks)
     study_units = len(impls) * sum(len(c.variants()) * len(c.levels(quick)) for c in studies)
     bar = _progress_bar(len(cases) * per_case + study_units, progress)

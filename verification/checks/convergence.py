@@ -42,11 +42,18 @@ def sphere_spectrum(L, M, lmax: int) -> np.ndarray:
     Shift-invert about σ = −1: L − σM = L + M is SPD for a PSD L and SPD M, so the sparse LU
     is well posed although L itself is singular, and the eigenvalues nearest −1 are the
     smallest ones.
+
+    Lanczos can miss one member of a nearly degenerate multiplet and return a value of the
+    next cluster instead (seen on icosphere(3), l = 4, about 1 run in 20), which would
+    corrupt the fit. One whole extra cluster (l = lmax+1) is computed as a buffer and
+    discarded, and the start vector is fixed so that runs are reproducible.
     """
-    k = (lmax + 1) ** 2
-    w = sla.eigsh(L.tocsc(), k=k, M=M.tocsc(), sigma=-1.0, which="LM",
+    n_keep = (lmax + 1) ** 2
+    k = min((lmax + 2) ** 2, L.shape[0] - 2)
+    v0 = np.random.default_rng(0).standard_normal(L.shape[0])
+    w = sla.eigsh(L.tocsc(), k=k, M=M.tocsc(), sigma=-1.0, which="LM", v0=v0,
                   return_eigenvectors=False)
-    return np.sort(w)
+    return np.sort(w)[:n_keep]
 
 
 class SphereSpectrum(Check):
