@@ -181,7 +181,8 @@ if DEMO:
 
 # %%
 s, t = sp.symbols("s t", real=True)
-g00, g01, g11 = sp.symbols("g00 g01 g11", positive=True)
+g00, g11 = sp.symbols("g00 g11", positive=True)  # squared lengths of a and b
+g01 = sp.Symbol("g01", real=True)  # a·b: negative when the angle at p0 is obtuse
 Gsym = sp.Matrix([[g00, g01], [g01, g11]])
 detG = Gsym.det()
 root = sp.sqrt(detG)  # |a x b| = twice the area
@@ -287,7 +288,31 @@ sp.Matrix(vor_int)
 # `include/igl/massmatrix_intrinsic.cpp`: it tests `cos θ_k < 0` and switches),
 # so refimpl offers both `mass_matrix(mesh, "voronoi")` (pure circumcentric,
 # the DEC star) and `mass_matrix(mesh, "mixed")` (Meyer, equal to libigl's).
-# The selection is a rule, not an integral, so it lives in `refimpl/scalar.py`.
+# The switch is a rule rather than an integral; we still write it as a sympy
+# `Piecewise`, so that it is emitted, with the circumcentric branch, as one
+# kernel. Obtuseness at corner k is the sign of the corner dot product
+# `(p_{k+1} − p_k)·(p_{k+2} − p_k)`; an exact right angle is not obtuse (as in
+# libigl), where both rules agree anyway only for isosceles right triangles.
+
+# %%
+corner_dot_int = [-dot_ab(E_ab[(k + 1) % 3], E_ab[(k + 2) % 3]) for k in range(3)]
+
+
+def mixed_rule(k, dots, circ, tri_area):
+    """Meyer et al. 2003: circumcentric unless the face is obtuse somewhere."""
+    others = [dots[(k + 1) % 3], dots[(k + 2) % 3]]
+    return sp.Piecewise(
+        (tri_area / 2, dots[k] < 0),
+        (tri_area / 4, sp.Or(others[0] < 0, others[1] < 0)),
+        (circ[k], True),
+    )
+
+
+mixed_int = [mixed_rule(k, corner_dot_int, vor_int, area) for k in range(3)]
+lumped_int = [sum(M_int[k, :]) for k in range(3)]  # row sums: the lumped Galerkin mass
+assert all(sp.simplify(v - area / 3) == 0 for v in lumped_int)
+
+# %% [markdown]
 #
 # ## 6. From parameters to coordinates
 #
@@ -325,7 +350,7 @@ for i in range(3):
 # `DERIVED` keeps the integrals themselves (through `G`), so
 # `tests/test_codegen.py` can evaluate both at random triangles and compare.
 #
-# Kernel input, for all four: `P`, shape `(nT, 3, 3)`, the corner positions
+# Kernel input, for all of them: `P`, shape `(nT, 3, 3)`, the corner positions
 # `P[t, k] = V[F[t, k]]` (length units).
 
 # %%
@@ -341,6 +366,14 @@ K_emit = sp.Matrix(3, 3, lambda i, j: ev[i].dot(ev[j]) / (2 * dbl_area))
 M_emit = dbl_area / 24 * (sp.ones(3, 3) + sp.eye(3))
 G_emit = sp.Matrix(3, 3, lambda i, c: n2.cross(ev[i])[c] / cc)
 cot_emit = [-ev[(k + 1) % 3].dot(ev[(k + 2) % 3]) / dbl_area for k in range(3)]
+corner_dot_emit = [-ev[(k + 1) % 3].dot(ev[(k + 2) % 3]) for k in range(3)]
+V_list = [
+    (ev[(k + 1) % 3].dot(ev[(k + 1) % 3]) * cot_emit[(k + 1) % 3]
+     + ev[(k + 2) % 3].dot(ev[(k + 2) % 3]) * cot_emit[(k + 2) % 3]) / 8
+    for k in range(3)
+]
+X_emit = sp.Array([mixed_rule(k, corner_dot_emit, V_list, dbl_area / 2) for k in range(3)])
+B_emit = sp.Array([dbl_area / 6] * 3)
 V_emit = sp.Array(
     [
         (ev[(k + 1) % 3].dot(ev[(k + 1) % 3]) * cot_emit[(k + 1) % 3]
@@ -354,6 +387,8 @@ DERIVED = {
     "p1_mass": M_int.subs(to_xyz),
     "p1_hat_gradients": sp.Matrix(3, 3, lambda i, c: grad_int[i][c]),
     "circumcentric_areas": sp.Array([v.subs(to_xyz) for v in vor_int]),
+    "mixed_voronoi_areas": sp.Array([v.subs(to_xyz) for v in mixed_int]),
+    "p1_lumped_mass": sp.Array([v.subs(to_xyz) for v in lumped_int]),
 }
 
 corners = emit.ArrayInput(
@@ -389,6 +424,20 @@ KERNELS = [
         "negative parts appear on obtuse triangles. Row sums equal |t|.",
         intermediates=edge_defs,
     ),
+    emit.Kernel(
+        "mixed_voronoi_areas", X_emit, (corners,),
+        "Mixed Voronoi area of corner k inside t (Meyer et al. 2003; libigl's\n"
+        "MASSMATRIX_TYPE_VORONOI): circumcentric if t has no obtuse angle, else\n"
+        "|t|/2 to the obtuse corner and |t|/4 to the others (area units, > 0).\n"
+        "Row sums equal |t|.",
+        intermediates=edge_defs,
+    ),
+    emit.Kernel(
+        "p1_lumped_mass", B_emit, (corners,),
+        "Row sums of the Galerkin element mass, |t|/3 for each corner: the\n"
+        "barycentric (lumped) vertex area inside t (area units).",
+        intermediates=edge_defs,
+    ),
 ]
 
 result = emit.publish(
@@ -396,8 +445,9 @@ result = emit.publish(
     KERNELS,
     chapter=CHAPTER,
     cell="7. Emitting the kernels",
-    doc="P1 (piecewise-linear) element kernels on triangles: stiffness, Galerkin mass,\n"
-    "hat-function gradients and circumcentric areas. Derived in chapters/00_conventions.py §5-6.",
+    doc="P1 (piecewise-linear) element kernels on triangles: stiffness, Galerkin and lumped\n"
+    "mass, hat-function gradients, circumcentric and mixed Voronoi areas. Derived in\n"
+    "chapters/00_conventions.py §5-6.",
 )
 print(("wrote " if result.written else "checked ") + str(result.path),
       "" if result.written else f"(up to date: {result.up_to_date})")

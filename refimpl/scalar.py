@@ -32,7 +32,9 @@ _DIAG = np.arange(3)
 
 def _corners(mesh) -> np.ndarray:
     """(nF, 3, 3) corner positions P[f, k] = V[F[f, k]], the kernels' input."""
-    return np.asarray(mesh.V, dtype=np.float64)[np.asarray(mesh.F)]
+    F = np.asarray(mesh.F)
+    # np.take on the flat index is about twice as fast as V[F] for large meshes
+    return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
 
 
 def _n_vertices(mesh) -> int:
@@ -94,23 +96,6 @@ def cotan_laplacian(mesh) -> sps.csr_matrix:
     return _assemble_symmetric(mesh, p1.p1_stiffness(_corners(mesh)))
 
 
-def _mixed_corner_areas(P: np.ndarray) -> np.ndarray:
-    """(nF, 3) Meyer et al. 2003 mixed Voronoi areas of the three corners of each face.
-
-    Non-obtuse faces: the circumcentric cells. A face obtuse at corner k gives
-    |t|/2 to corner k and |t|/4 to the other two. Obtuseness is the sign of
-    (p_{k+1} − p_k)·(p_{k+2} − p_k) < 0, the same test libigl makes on cosines
-    (exact right angles count as non-obtuse in both).
-    """
-    circ = p1.circumcentric_areas(P)
-    a = P[:, _NEXT] - P
-    b = P[:, _PREV] - P
-    obtuse = np.einsum("fki,fki->fk", a, b) < 0.0
-    area = 0.5 * np.linalg.norm(np.cross(a[:, 0], b[:, 0]), axis=1)
-    split = np.where(obtuse, 0.5, 0.25) * area[:, None]
-    return np.where(obtuse.any(axis=1)[:, None], split, circ)
-
-
 def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
     """Vertex mass matrix (the inner product of P1 / vertex functions).
 
@@ -124,15 +109,17 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
           the Laplacian's pattern. This is the ``⟨⟨·,·⟩⟩`` of vertex functions that
           makes ``fᵀ L f = ∫|∇f|²`` a Galerkin pair (notes Part I §2–3).
         * ``"barycentric"``: diagonal, ``a_i = Σ_{t ∋ i} |t|/3`` (the row sums of
-          the Galerkin mass); ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_BARYCENTRIC)``.
+          the Galerkin mass, kernel ``p1_lumped_mass``);
+          ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_BARYCENTRIC)``.
         * ``"voronoi"``: diagonal, signed circumcentric dual areas
           ``Σ_t (|e_{k+1}|² cot θ_{k+1} + |e_{k+2}|² cot θ_{k+2}) / 8`` — the DEC
-          Hodge star ``⋆0`` of notes Part II; entries can be ≤ 0 near obtuse
-          triangles (then it is not a valid mass).
+          Hodge star ``⋆0`` of notes Part II (kernel ``circumcentric_areas``);
+          entries can be ≤ 0 near obtuse triangles (then it is not a valid mass).
         * ``"mixed"``: diagonal, the mixed Voronoi area of Meyer et al. 2003
           (circumcentric on non-obtuse faces; on a face obtuse at corner k,
-          ``|t|/2`` to k and ``|t|/4`` to the others); always positive; equals
-          ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)``.
+          ``|t|/2`` to k and ``|t|/4`` to the others; kernel
+          ``mixed_voronoi_areas``; an exact right angle is not obtuse); always
+          positive; equals ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)``.
 
     Returns
     -------
@@ -152,10 +139,9 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
         return _assemble_symmetric(mesh, p1.p1_mass(P))
     F = np.asarray(mesh.F)
     if kind == "barycentric":
-        # The Galerkin element's row sums are |t|/3: lumping is exact here.
-        per_corner = p1.p1_mass(P).sum(axis=2).ravel()
+        per_corner = p1.p1_lumped_mass(P).ravel()
     elif kind == "voronoi":
         per_corner = p1.circumcentric_areas(P).ravel()
     else:
-        per_corner = _mixed_corner_areas(P).ravel()
+        per_corner = p1.mixed_voronoi_areas(P).ravel()
     return _diagonal(np.bincount(F.ravel(), weights=per_corner, minlength=_n_vertices(mesh)))

@@ -66,7 +66,8 @@ def _random_triangles(n, seed):
     return P[dbl > 0.05 * scale]
 
 
-@pytest.mark.parametrize("name", ["p1_stiffness", "p1_mass", "p1_hat_gradients", "circumcentric_areas"])
+@pytest.mark.parametrize("name", ["p1_stiffness", "p1_mass", "p1_lumped_mass", "p1_hat_gradients",
+                                  "circumcentric_areas", "mixed_voronoi_areas"])
 def test_kernel_equals_derived_integral(chapter00, name):
     """Evaluate the chapter's integrals (through the first fundamental form, not
     the emitted edge-vector form) in 40-digit arithmetic and compare."""
