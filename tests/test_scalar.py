@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import igl
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 from scipy.spatial import Delaunay
@@ -88,7 +89,7 @@ def test_camelhead_has_negative_circumcentric_areas(meshes):
 
 def test_positive_semidefinite_dense(meshes):
     L = cotan_laplacian(meshes["decimated-knight.off"]).toarray()
-    lam = np.linalg.eigvalsh(L)
+    lam = scipy.linalg.eigh(L, eigvals_only=True, subset_by_index=[0, 1])
     assert lam[0] >= -1e-12 * np.abs(L).max()
     assert lam[1] > 1e-8  # one component: a one-dimensional kernel
 
