@@ -1,0 +1,397 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # 03 · Vertex-based fields
+#
+# Part III of the notes stores one tangent vector per **vertex** and asks for
+# an interpolation that is continuous over the whole surface. This chapter
+# builds that representation in five steps and checks each one numerically:
+#
+# 1. a tangent plane per vertex, obtained by flattening its fan of triangles
+#    with the angle rescaling of Eq. 21;
+# 2. a discrete connection between those planes (the transports `ρ_ij` of
+#    §2.2, Eq. 25) and its curvature per face;
+# 3. the basis `Ψ_i` of §2.3, its covariant derivative (§3.1) — derived here in
+#    sympy from the definition and compared with the closed form printed in the
+#    notes — and the element integrals `∫⟨Ψ_i, Ψ_j⟩`, `∫⟨∇Ψ_i, ∇Ψ_j⟩` that give
+#    the mass matrix and the Bochner Laplacian (Eq. 26, §3.3);
+# 4. the n-th power of the connection for n-direction fields (§4) and the
+#    smoothest field as a generalized eigenproblem (§4.3), measured against the
+#    exact spectrum of the sphere;
+# 5. singularity indices per face and Poincaré–Hopf.
+#
+# The integrals of step 3 are printed by the emitter into
+# `refimpl/_generated/vertex_integrals.py`; `refimpl.vertex` assembles them.
+# Everything below is written in the *component* convention: a transition or a
+# transport is the complex number that multiplies the coordinates of a vector.
+# The notes write the same angles as rotations of the *frames*, hence with the
+# opposite sign; `chapters/errata.md` (E6) records the translation.
+#
+# `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) skips every cell that
+# does not feed the emitter.
+
+# %%
+import sympy as sp
+
+from refimpl.codegen import emit
+
+CHAPTER = "chapters/03_vertex_based.py"
+DEMO = not emit.codegen_only()
+
+if DEMO:
+    import numpy as np
+
+    import refimpl
+    from refimpl import families, vertex
+
+    np.set_printoptions(precision=5, suppress=True)
+
+# %% [markdown]
+# ## 1. A tangent plane per vertex (Eq. 21)
+#
+# Around an interior vertex `v` the corner angles add up to `2π − κ_v`, where
+# `κ_v` is the angle defect. Multiplying each of them by
+# `r_v = 2π / Σ α` makes the fan close up exactly once: we get a flat chart of
+# the one-ring in which every edge leaving `v` is a straight ray at a *polar
+# angle* `θ_vw`. Polar angle 0 is the ray to the first neighbour of the
+# one-ring (the same edge that fixes `e1` of `mesh.vertex_frames`), and angles
+# grow counter-clockwise seen from outside. A tangent vector at `v` is then one
+# complex number whose argument is measured in that chart.
+#
+# *Boundary vertices* keep `r_v = 1`. Stretching their fan to a half-plane
+# would disguise the turning of the boundary as curvature of the surface; with
+# `r_v = 1` a flat disk carries a flat connection and a constant field has zero
+# energy.
+
+# %%
+if DEMO:
+    m = families.icosphere(1)
+    r = vertex.rescale_factors(m)
+    print("icosphere(1): r_v ranges over", r.min(), r.max(),
+          "; κ_v = 2π(1 − 1/r_v) sums to", (2 * np.pi * (1 - 1 / r)).sum() / np.pi, "π")
+
+# %% [markdown]
+# ## 2. Transport along edges and curvature per face (§2.2, Eq. 25)
+#
+# A vector at `i` that makes the angle `β` with the edge `i → j` should arrive
+# at `j` making the same angle with that edge, which at `j` points in the
+# direction `θ_ji + π`. In coordinates:
+#
+# `z_j = exp(i ρ_ij) z_i`,  `ρ_ij = θ_ji + π − θ_ij`,  `ρ_ji = −ρ_ij`.
+#
+# Around a counter-clockwise face `(i, j, k)` the three transports compose to
+# `exp(i(ρ_ij + ρ_jk + ρ_ki))`. The sum telescopes to `4π + Σ_v (r_v − 1) α_v`
+# because at each corner the two rays of the face are `r_v α_v` apart in the
+# chart. So the **curvature of the face** has the exact real lift
+#
+# `K_t = Σ_{v ∈ t} (r_v − 1) α_v`,
+#
+# which hands each vertex's defect to its faces in proportion to their corner
+# angles. Summed over the mesh it gives `Σ_v κ_v` over interior vertices:
+# `2πχ` on a closed surface (Gauss–Bonnet), and `2πχ` minus the boundary's
+# turning `Σ(π − Σα)` with boundary. Note that only the *holonomy*
+# `exp(i(ρ_ij + ρ_jk + ρ_ki))` is defined by the transports; reading it as an
+# angle in `(−π, π]` recovers `K_t` only while `|K_t| < π`, which is why the
+# code uses the lift. For n-direction fields in the power representation
+# (`z ↦ z^n`) every angle is multiplied by `n`: transport `exp(i n ρ_ij)`,
+# curvature `n K_t`.
+
+# %%
+if DEMO:
+    for name, mesh in [("icosphere(2)", families.icosphere(2)),
+                       ("torus", families.torus(1.0, 0.4, 24, 12)),
+                       ("flat disk", families.flat_disk(6))]:
+        K = vertex.face_curvature(mesh)
+        rho = vertex.half_edge_transport(mesh)
+        gap = np.abs(vertex.wrap_angle(rho.sum(axis=1) - K)).max()
+        print(f"{name:13s} Σ K_t / 2π = {K.sum() / (2 * np.pi):+.12f}  (χ = {mesh.euler_characteristic})",
+              f"  max |holonomy − K_t| = {gap:.1e}")
+
+# %% [markdown]
+# ### Face frames and the connection inside a face
+#
+# §2.2 lets each face carry its own frame and a connection 1-form written
+# with Whitney forms, `η_t = τ_0 φ_12 + τ_1 φ_20 + τ_2 φ_01` (local corners
+# 0, 1, 2; `τ_k` is the value on the half-edge opposite corner `k`), plus a
+# transition `a_v` from each corner's vertex frame into the face frame. The
+# conditions of §2.2 say that going from `i` to `j` through the face must
+# agree with the edge transport: `τ_ij = ρ_ij + a_j − a_i` (mod 2π), so
+# `τ_0 + τ_1 + τ_2 = K_t`: the circulation of `η_t` is the face's curvature.
+#
+# Following DESIGN.md we spread the curvature uniformly: `τ_k = K_t / 3` (for
+# the n-th power, `n K_t / 3`). The transitions `a_v` are then fixed up to one
+# constant per face (the face frame's own phase), and nothing below depends
+# on it.
+#
+# Transporting the value of vertex `i` to a point `p` of the face along the
+# straight ray from `p_i` multiplies it by `exp(i a_i + i ∫_{p_i→p} η_t)`. We
+# compute that ray integral in barycentric coordinates for general `τ`.
+
+# %%
+s, t = sp.symbols("s t", real=True)  # barycentric φ1 = s, φ2 = t on the reference triangle
+phi = [1 - s - t, s, t]
+tau = sp.symbols("tau0 tau1 tau2", real=True)
+lam = sp.Symbol("lam", positive=True)
+
+
+def unit(a):
+    v = sp.zeros(3, 1)
+    v[a] = 1
+    return v
+
+
+def dphi_st(a):
+    """The 1-form dφ_a as its (ds, dt) components."""
+    return sp.Matrix([[sp.diff(phi[a], s), sp.diff(phi[a], t)]])
+
+
+def whitney_st(a, b):
+    return phi[a] * dphi_st(b) - phi[b] * dphi_st(a)
+
+
+eta_st = tau[0] * whitney_st(1, 2) + tau[1] * whitney_st(2, 0) + tau[2] * whitney_st(0, 1)
+
+
+def ray_integral(a):
+    """∫ η_t along the straight segment from corner a to the point (s, t)."""
+    corner = [sp.Integer(int(c == a)) for c in range(3)]
+    S = corner[1] + lam * (phi[1] - corner[1])
+    T = corner[2] + lam * (phi[2] - corner[2])
+    on_ray = {s: S, t: T}
+    integrand = (eta_st[0].subs(on_ray, simultaneous=True) * (phi[1] - corner[1])
+                 + eta_st[1].subs(on_ray, simultaneous=True) * (phi[2] - corner[2]))
+    return sp.expand(sp.integrate(integrand, (lam, 0, 1)))
+
+
+ray = [ray_integral(a) for a in range(3)]
+for a in range(3):
+    b, c = (a + 1) % 3, (a + 2) % 3
+    # ∫_{p_a→p} η = τ_(a→b) φ_b − τ_(c→a) φ_c ; the half-edge a→b is opposite corner c
+    assert sp.expand(ray[a] - (tau[c] * phi[b] - tau[b] * phi[c])) == 0
+ray
+
+# %% [markdown]
+# So `∫_{p_i→p} η_t = τ_ij φ_j − τ_ki φ_k`; with the uniform choice
+# `(K_t/3)(φ_j − φ_k)`, which is DESIGN.md's phase.
+#
+# ## 3. The basis Ψ_i and its covariant derivative (§2.3, §3.1)
+#
+# In the face frame the basis function of corner `i` is
+# `Ψ_i = φ_i exp(i a_i + i g_i)`, `g_i = ∫_{p_i→p} η_t`. The covariant
+# derivative of a face-frame component function `u` is `∇u = du − i η_t u`
+# (the derivative that vanishes on fields transported by `η_t`). The notes
+# state the closed form `∇Ψ_i = Φ_i dφ_i − i K Ψ_i φ_jk` with `φ_jk` the
+# Whitney form of the opposite edge. We check it for general `τ`, i.e. for any
+# way of spreading the curvature inside the face: the derivative depends on
+# the connection only through `K_t = Σ τ`.
+
+# %%
+K_sym = sum(tau)
+for a in range(3):
+    b, c = (a + 1) % 3, (a + 2) % 3
+    psi = phi[a] * sp.exp(sp.I * ray[a])
+    cov = sp.Matrix([[sp.diff(psi, s), sp.diff(psi, t)]]) - sp.I * eta_st * psi
+    closed = sp.exp(sp.I * ray[a]) * dphi_st(a) - sp.I * K_sym * psi * whitney_st(b, c)
+    assert sp.simplify(cov - closed) == sp.zeros(1, 2)
+print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
+
+# %% [markdown]
+# ### Continuity
+#
+# On the edge `i → j` of face `t` (`φ_k = 0`) the face-frame value of
+# `u = Σ Ψ_v u_v` is
+# `exp(i a_i + i τ_ij φ_j) [φ_i u_i + φ_j exp(−i ρ_ij) u_j]`: the bracket only
+# involves the vertices and the edge, and the prefactor is the transition from
+# the edge into the face. The neighbouring face produces the same bracket
+# with its own prefactor, so `u` is continuous across the edge once both sides
+# are expressed in the edge's frame (`z_e = exp(−i θ_ij) z_i` at `p_i`, which
+# makes the edge connection `ε_ij = 0`). `refimpl.vertex.edge_jump` measures
+# this to round-off below. (In the *hinge* sense — unfold one face onto the
+# other and compare world vectors — the jump is of order `K_t`, i.e. it
+# vanishes under refinement but is not zero: the connection of §2 is not the
+# unfolding map.)
+#
+# ### Element integrals (§3.3)
+#
+# With `Y_ab = exp(−i(a_b − a_a)) ∫_t conj(Ψ_a) Ψ_b dA` (the frame-independent
+# part of the mass entry) and the same for `∇`, the vertex-frame entries are
+# `M_ij = exp(−i ρ_ij) Y_ij` and `A_ij = exp(−i ρ_ij) Y^∇_ij` for the
+# counter-clockwise half-edge `i → j` of the face; the diagonal has no phase.
+# All exponentials reduce to `exp(i K φ_k)` (`k` the third corner), which is
+# where Knöppel et al. 2013's closed forms come from. Inner products of
+# 1-forms use the Gram matrix `⟨dφ_a, dφ_b⟩ |t| = Q_ab` of the P1 stiffness:
+# `Q_{k+1,k+2} = −cot θ_k / 2`, `Q_kk = (cot θ_{k+1} + cot θ_{k+2})/2`.
+#
+# `Ω` below is the curvature of the bundle being discretized: `K_t` for
+# vector fields, `n K_t` for the n-th power. It is declared positive only so
+# that sympy returns one analytic expression without case splits; the
+# expression is an entire function of `Ω`, valid for every real `Ω ≠ 0`.
+
+# %%
+W = sp.Symbol("Omega", positive=True)
+A_sym = sp.Symbol("A", positive=True)
+cot = sp.symbols("c0 c1 c2", real=True)
+Q = sp.zeros(3, 3)
+for k in range(3):
+    i, j = (k + 1) % 3, (k + 2) % 3
+    Q[i, j] = Q[j, i] = -cot[k] / 2
+    Q[k, k] = (cot[i] + cot[j]) / 2
+uniform = {tau[0]: W / 3, tau[1]: W / 3, tau[2]: W / 3}
+g = [r_.subs(uniform) for r_ in ray]
+
+
+def whitney(a, b):
+    """φ_a dφ_b − φ_b dφ_a as coefficients on (dφ_0, dφ_1, dφ_2)."""
+    return phi[a] * unit(b) - phi[b] * unit(a)
+
+
+def cov_coeffs(a):
+    """exp(−i g_a) ∇Ψ_a without the transition, on (dφ_0, dφ_1, dφ_2)."""
+    return unit(a) - sp.I * W * phi[a] * whitney((a + 1) % 3, (a + 2) % 3)
+
+
+def reference_integral(expr):
+    """∫ over the reference triangle (s, t ≥ 0, s + t ≤ 1), s first."""
+    inner = sp.integrate(sp.expand(expr), (s, 0, 1 - t))
+    return sp.integrate(sp.expand(inner), (t, 0, 1))
+
+
+# the phase of the pair (0, 1) after removing a_1 − a_0 = Ω/3 − ρ_01 is exp(i Ω φ_2)
+assert sp.expand(g[1] - g[0] + W / 3 - W * phi[2]) == 0
+mass_density_01 = 2 * A_sym * phi[0] * phi[1]          # dA = 2|t| ds dt
+stiff_density_01 = 2 * sp.expand((cov_coeffs(0).conjugate().T * Q * cov_coeffs(1))[0])
+stiff_density_00 = 2 * sp.expand((cov_coeffs(0).conjugate().T * Q * cov_coeffs(0))[0])
+expo = sp.exp(sp.I * W * t)
+
+Y_mass_01 = sp.simplify(reference_integral(mass_density_01 * expo))
+Y_stiff_01 = sp.collect(sp.expand(reference_integral(stiff_density_01 * expo)), cot)
+Y_stiff_00 = sp.expand(reference_integral(stiff_density_00))
+F_end = sp.simplify(Y_stiff_01.coeff(cot[0]))   # weight of the cotangents at the edge's ends
+F_mid = sp.simplify(Y_stiff_01.coeff(cot[2]))   # weight of the cotangent opposite the edge
+assert sp.simplify(Y_stiff_01.coeff(cot[1]) - F_end) == 0
+assert sp.expand(Y_stiff_01 - F_end * (cot[0] + cot[1]) - F_mid * cot[2]) == 0
+m_off = sp.simplify(Y_mass_01 / A_sym)
+Y_mass_01, F_end, F_mid, Y_stiff_00
+
+# %% [markdown]
+# Three universal functions of `Ω` carry everything:
+#
+# * mass, off-diagonal: `|t| m(Ω)`, `m(Ω) = (iΩ³ + 3Ω² − 6iΩ + 6e^{iΩ} − 6)/(3Ω⁴)`;
+#   diagonal `|t|/6`;
+# * stiffness, off-diagonal on the edge opposite corner `k`:
+#   `F_end(Ω)(cot θ_{k+1} + cot θ_{k+2}) + F_mid(Ω) cot θ_k`;
+# * stiffness, diagonal at corner `k`: `(½ + Ω²/180)(cot θ_{k+1} + cot θ_{k+2}) + Ω²/60 · cot θ_k`
+#   (a polynomial: no phase survives on the diagonal).
+#
+# At `Ω = 0` they reduce to the P1 element (`m = 1/12`, `F_end = 0`,
+# `F_mid = −½`). The closed forms divide by `Ω⁴` while `Ω = O(h²)`: on fine
+# meshes they cancel catastrophically. The series branch integrates the
+# Taylor polynomial of `exp(iΩt)` exactly, to degree `SERIES_DEGREE`; the
+# kernels switch at `|Ω| = OMEGA_SWITCH`, where the series' truncation error
+# is below 1e-22 and the closed form has lost at most ~1e-13 (relative).
+
+# %%
+SERIES_DEGREE = 16
+OMEGA_SWITCH = 0.5
+taylor = sum((sp.I * W * t) ** q / sp.factorial(q) for q in range(SERIES_DEGREE + 1))
+m_series = sp.expand(reference_integral(mass_density_01 * taylor) / A_sym)
+stiff_series = sp.collect(sp.expand(reference_integral(stiff_density_01 * taylor)), cot)
+F_end_series = sp.expand(stiff_series.coeff(cot[0]))
+F_mid_series = sp.expand(stiff_series.coeff(cot[2]))
+# the series are the Taylor polynomials of the closed forms (checked to a low order: cheap)
+for closed, series in ((m_off, m_series), (F_end, F_end_series), (F_mid, F_mid_series)):
+    low = sp.series(closed, W, 0, 5).removeO()
+    assert sp.expand(low - sum(series.coeff(W, q) * W**q for q in range(5))) == 0
+assert m_series.subs(W, 0) == sp.Rational(1, 12)
+assert F_end_series.subs(W, 0) == 0 and F_mid_series.subs(W, 0) == -sp.Rational(1, 2)
+(m_series.coeff(W, 1), F_end_series.coeff(W, 1), F_mid_series.coeff(W, 1))
+
+# %% [markdown]
+# ### Emitting the kernels
+#
+# Inputs: `P` (nT, 3, 3), the corner positions (as in chapter 00), and `curvature`
+# (nT,) (the symbol `Omega`), the bundle curvature of the face in radians. Output (nT, 2, 3)
+# complex: row 0 the diagonal entries at corners 0, 1, 2; row 1 the entry
+# `Y_{k+1,k+2}` of the counter-clockwise half-edge opposite corner `k`
+# (the local edge `k` of the conventions). The phases `exp(−i n ρ)` are applied
+# by `refimpl.vertex` during assembly.
+
+# %%
+P = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"p{k}_{'xyz'[c]}", real=True))
+Om = sp.Symbol("Omega", real=True)
+E = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"e{k}_{'xyz'[c]}", real=True))
+ev = [E[k, :].T for k in range(3)]
+edge_defs = tuple((E[k, c], P[(k + 2) % 3, c] - P[(k + 1) % 3, c]) for k in range(3) for c in range(3))
+n2 = ev[1].cross(ev[2])
+dbl_area = sp.sqrt(n2.dot(n2))
+cot_emit = [-ev[(k + 1) % 3].dot(ev[(k + 2) % 3]) / dbl_area for k in range(3)]
+area_emit = dbl_area / 2
+to_real_omega = {W: Om}
+
+
+def element(m_fun, end_fun, mid_fun, kind):
+    m_fun, end_fun, mid_fun = (f.subs(to_real_omega) for f in (m_fun, end_fun, mid_fun))
+    rows = []
+    if kind == "mass":
+        rows.append([area_emit / 6] * 3)
+        rows.append([area_emit * m_fun] * 3)
+    else:
+        diag = Y_stiff_00.subs(to_real_omega)
+        rows.append([diag.subs({cot[0]: cot_emit[k], cot[1]: cot_emit[(k + 1) % 3],
+                                cot[2]: cot_emit[(k + 2) % 3]}, simultaneous=True)
+                     for k in range(3)])
+        rows.append([end_fun * (cot_emit[(k + 1) % 3] + cot_emit[(k + 2) % 3]) + mid_fun * cot_emit[k]
+                     for k in range(3)])
+    return sp.Array(rows)
+
+
+corners_in = emit.ArrayInput(
+    "P", P, "Corner positions, P[t, k] = V[F[t, k]], counter-clockwise seen from\noutside. Length units.")
+omega_in = emit.ArrayInput(
+    "curvature", Om, "Curvature of the bundle over the face in radians: K_t for vector\n"
+    "fields, n K_t for the n-th power (n-direction fields).")
+ROLE = {
+    "mass": "Vertex-based mass element, Y[t, 0, k] = ∫_t |Ψ_k|² dA = |t|/6 and\n"
+            "Y[t, 1, k] = ∫_t φ_{k+1} φ_{k+2} exp(i Ω φ_k) dA (area units),",
+    "stiffness": "Vertex-based Dirichlet element, Y[t, 0, k] = ∫_t |∇Ψ_k|² dA and\n"
+                 "Y[t, 1, k] = phase-stripped ∫_t ⟨∇Ψ_{k+1}, ∇Ψ_{k+2}⟩ dA (dimensionless),",
+}
+BRANCH = {
+    "closed": f"closed form (Knöppel et al. 2013); use for |curvature| >= {OMEGA_SWITCH}.",
+    "series": f"Taylor series of degree {SERIES_DEGREE} in the curvature; use for |curvature| < {OMEGA_SWITCH}.",
+}
+FUNCS = {
+    "closed": (m_off, F_end, F_mid),
+    "series": (m_series, F_end_series, F_mid_series),
+}
+KERNELS = [
+    emit.Kernel(
+        f"vertex_{kind}_{branch}", element(*FUNCS[branch], kind), (corners_in, omega_in),
+        ROLE[kind] + "\n" + BRANCH[branch] + "\n"
+        "Connection curvature spread uniformly over the face (chapter 03 §2-3); the\n"
+        "vertex-frame entry of half-edge i -> j is exp(-i n rho_ij) Y[t, 1, k].",
+        dtype="complex128", intermediates=edge_defs,
+    )
+    for kind in ("mass", "stiffness") for branch in ("closed", "series")
+]
+DERIVED = {"m": m_off, "F_end": F_end, "F_mid": F_mid, "diag": Y_stiff_00,
+           "Omega": W, "cot": cot}
+
+result = emit.publish(
+    "vertex_integrals",
+    KERNELS,
+    chapter=CHAPTER,
+    cell="3. Emitting the kernels",
+    doc="Vertex-based (Part III) element integrals of the connection-transported basis:\n"
+    "mass and Dirichlet (Bochner) elements, closed form and small-curvature series.\n"
+    "Derived in chapters/03_vertex_based.py §2-3.",
+)
+print(("wrote " if result.written else "checked ") + str(result.path),
+      "" if result.written else f"(up to date: {result.up_to_date})")

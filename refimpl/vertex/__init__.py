@@ -1,0 +1,17 @@
+"""Vertex-based tangent fields (notes Part III): geodesic-polar vertex frames, the discrete
+connection, the continuous basis Ψ_i, the mass matrix and Bochner Laplacian of n-direction
+fields, the smoothest field, singularity indices and design.
+
+See ``chapters/03_vertex_based.py`` for the derivation and conventions.
+"""
+
+from .connection import (corner_edge_angles, edge_transport, face_curvature,  # noqa: F401
+                         half_edge_transport, rescale_factors, wrap_angle)
+from .operators import (connection_laplacian, element_integrals, mass_matrix,  # noqa: F401
+                        smoothest_field)
+
+__all__ = [
+    "rescale_factors", "corner_edge_angles", "half_edge_transport", "edge_transport",
+    "face_curvature", "wrap_angle", "mass_matrix", "connection_laplacian", "smoothest_field",
+    "element_integrals",
+]

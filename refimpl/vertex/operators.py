@@ -1,0 +1,186 @@
+"""Vertex-based mass matrix, Bochner (connection) Laplacian and the smoothest n-direction field.
+
+Notes Part III §2.3 (basis Ψ_i), §3.2 (Eq. 26), §3.3 and §4.3. The element integrals are the
+kernels of :mod:`refimpl._generated.vertex_integrals`, derived in ``chapters/03_vertex_based.py``.
+
+Representation: a (power-representation) n-direction field is one complex number per vertex,
+``u[v]``, in the vertex frame of :mod:`refimpl.vertex.connection` (rescaled polar angle 0 = edge
+to the first one-ring neighbour, counter-clockwise seen from outside). For ``n = 1`` this is the
+tangent vector itself; for ``n > 1`` the n directions are the n-th roots of ``u[v]``. Over each
+face the interpolant is ``u(p) = Σ_v Ψ_v(p) u[v]`` with the connection raised to the n-th power
+(transport ``exp(i n ρ_ij)``, face curvature ``n K_t`` spread uniformly over the face).
+
+Matrices are complex Hermitian ``scipy.sparse.csr_matrix`` (nV, nV) with the sparsity of the
+cotan Laplacian, sorted indices, and act on ``u`` as the sesquilinear forms
+
+* ``u^H M u = ∫_M |u|² dA`` (area units) — the Galerkin mass, which carries the transport
+  phases ``M_ij ∝ exp(−i n ρ_ij)``; ``lumped=True`` gives its diagonal row-sum lumping
+  ``a_v = Σ_{t∋v} |t|/3`` (real, positive);
+* ``u^H A u = ∫_M |∇u|² dA`` (dimensionless; Frobenius norm of the covariant derivative, i.e.
+  ``= 2 E_D`` with ``E_D`` of Introduction Eq. 5): the Bochner Laplacian of Eq. 26 in weak form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as sla
+
+from .._generated import vertex_integrals as _vi
+from .connection import edge_transport, face_curvature
+
+__all__ = ["mass_matrix", "connection_laplacian", "smoothest_field", "OMEGA_SWITCH",
+           "element_integrals"]
+
+# |n K_t| at which the kernels switch from the series to the closed form; equal to the
+# chapter's OMEGA_SWITCH (tests/test_vertex_operators.py checks they agree there).
+OMEGA_SWITCH = 0.5
+
+
+def _check_n(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"n must be an int (the symmetry order), got {type(n).__name__}")
+    if n < 0:
+        raise ValueError(f"n must be >= 0, got {n}")
+    return int(n)
+
+
+def _corners(mesh) -> np.ndarray:
+    F = np.asarray(mesh.F)
+    return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
+
+
+def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
+    """(nF, 2, 3) complex128: the phase-stripped element integrals (``kind`` = "mass" or
+    "stiffness"; row 0 diagonal per corner, row 1 per local edge k, see the kernels), each
+    face evaluated with the series or the closed form according to ``|n K_t|``."""
+    n = _check_n(n)
+    if kind not in ("mass", "stiffness"):
+        raise ValueError(f"kind must be 'mass' or 'stiffness', got {kind!r}")
+    P = _corners(mesh)
+    Om = n * face_curvature(mesh)
+    big = np.abs(Om) >= OMEGA_SWITCH
+    closed = getattr(_vi, f"vertex_{kind}_closed")
+    series = getattr(_vi, f"vertex_{kind}_series")
+    out = np.empty((len(Om), 2, 3), dtype=np.complex128)
+    if big.any():
+        out[big] = closed(P[big], Om[big])
+    if (~big).any():
+        out[~big] = series(P[~big], Om[~big])
+    return out
+
+
+def _assemble(mesh, n: int, Y: np.ndarray) -> sps.csr_matrix:
+    """Hermitian CSR from element data Y (nF, 2, 3): diagonal per corner, and the entry of the
+    counter-clockwise half-edge (corner k+1 -> k+2) per local edge k."""
+    F = np.asarray(mesh.F)
+    edges = np.asarray(mesh.edges)
+    fe = np.asarray(mesh.face_edges).ravel()
+    sg = np.asarray(mesh.face_edge_signs).ravel()
+    nV, nE = mesh.n_vertices, len(edges)
+    off = Y[:, 1, :].ravel()
+    # canonical orientation i -> j: a face walking j -> i contributes the conjugate
+    off = np.where(sg > 0, off, off.conj())
+    acc = np.bincount(fe, weights=off.real, minlength=nE) + 1j * np.bincount(
+        fe, weights=off.imag, minlength=nE)
+    upper_vals = np.exp(-1j * n * edge_transport(mesh)) * acc
+    diag = np.bincount(F.ravel(), weights=Y[:, 0, :].real.ravel(), minlength=nV)
+    indptr = np.zeros(nV + 1, dtype=np.int64)
+    np.cumsum(np.bincount(edges[:, 0], minlength=nV), out=indptr[1:])
+    upper = sps.csr_matrix((upper_vals, edges[:, 1], indptr), shape=(nV, nV))
+    D = sps.csr_matrix((diag.astype(np.complex128), np.arange(nV), np.arange(nV + 1)),
+                       shape=(nV, nV))
+    out = (upper + upper.conj().T.tocsr() + D).tocsr()
+    out.sort_indices()
+    return out
+
+
+def mass_matrix(mesh, n: int = 1, *, lumped: bool = False) -> sps.csr_matrix:
+    """Mass matrix of vertex-based n-direction fields (power representation).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    n : int ≥ 0
+        Symmetry order; ``n = 1`` tangent vector fields, ``n = 0`` complex functions (then
+        ``M`` equals the P1 Galerkin mass).
+    lumped : bool
+        ``False``: the Galerkin mass ``M_ij = ∫ ⟨Ψ_i, Ψ_j⟩ dA`` of the transported basis
+        (§2.3, §3.3), whose off-diagonal entries carry the phase ``exp(−i n ρ_ij)`` and the
+        curvature factor ``∫_t φ_i φ_j exp(i n K_t φ_k) dA``. ``True``: diagonal lumping, the
+        barycentric areas ``Σ_{t∋v} |t|/3`` (row sums of the Galerkin mass at ``K = 0``).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, (nV, nV), complex128, Hermitian positive definite, area units;
+    ``u^H M u = ∫ |u|² dA`` for ``u`` in vertex frames.
+    """
+    n = _check_n(n)
+    if lumped:
+        F = np.asarray(mesh.F)
+        a = np.bincount(F.ravel(), weights=np.repeat(np.asarray(mesh.face_areas) / 3.0, 3),
+                        minlength=mesh.n_vertices).astype(np.complex128)
+        nV = mesh.n_vertices
+        return sps.csr_matrix((a, np.arange(nV), np.arange(nV + 1)), shape=(nV, nV))
+    return _assemble(mesh, n, element_integrals(mesh, n, "mass"))
+
+
+def connection_laplacian(mesh, n: int = 1) -> sps.csr_matrix:
+    """Bochner (connection) Laplacian of vertex-based n-direction fields, weak form (Eq. 26).
+
+    ``A_ij = ∫_M ⟨∇Ψ_i, ∇Ψ_j⟩ dA`` with the connection raised to the n-th power, so that
+    ``u^H A u = ∫ |∇u|² dA`` (Frobenius norm of the covariant derivative; notes §3.2 Eq. 26:
+    ``= ⟨∇_e u, ∇_e u⟩ + ⟨∇_{e⊥} u, ∇_{e⊥} u⟩``). Per face the entries depend only on the
+    cotangents and on ``n K_t`` (§3.3). Natural (Neumann) boundary conditions.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, (nV, nV), complex128, Hermitian positive semi-definite,
+    dimensionless. For ``n = 0`` it is the cotan Laplacian (PSD sign convention). On the unit
+    sphere ``A u = λ M u`` has ``λ → l(l+1) − n²``, ``l ≥ n``, multiplicity ``2l+1``.
+    """
+    n = _check_n(n)
+    return _assemble(mesh, n, element_integrals(mesh, n, "stiffness"))
+
+
+def smoothest_field(mesh, n: int = 1, *, lumped: bool = False, k: int = 1,
+                    return_all: bool = False):
+    """The smoothest n-direction field: the smallest generalized eigenpair ``A u = λ M u``
+    (notes §4.3; Knöppel et al. 2013).
+
+    Solved by shift-invert Lanczos about ``σ = −1 / area`` (``A − σ M`` is Hermitian positive
+    definite even where ``A`` has a kernel — e.g. ``n = 0`` or flat tori — so one sparse LU
+    factorization serves every iteration).
+
+    Parameters
+    ----------
+    mesh : TriMesh ; n : int ≥ 1 (``n = 0`` allowed, gives constants)
+    lumped : use the lumped mass.
+    k : how many eigenpairs to compute (≥ 1); ``return_all`` returns all of them.
+
+    Returns
+    -------
+    (field, eigenvalue): ``field`` (nV,) complex128 in the vertex frames (power representation),
+    normalized so that ``field^H M field = total area`` and the phase makes ``field[0]`` real
+    ≥ 0; ``eigenvalue`` = ``∫|∇u|² / ∫|u|²`` (units 1/length²). On the unit sphere it tends to
+    ``n``. With ``return_all``: arrays of shape (nV, k) and (k,), ascending.
+    """
+    n = _check_n(n)
+    if not isinstance(k, (int, np.integer)) or k < 1 or k > mesh.n_vertices - 2:
+        raise ValueError(f"k must be an int in [1, nV − 2], got {k!r}")
+    A = connection_laplacian(mesh, n)
+    M = mass_matrix(mesh, n, lumped=lumped)
+    area = float(np.asarray(mesh.face_areas).sum())
+    sigma = -1.0 / area
+    v0 = np.random.default_rng(0).standard_normal(mesh.n_vertices).astype(np.complex128)
+    kk = min(max(k + 2, 6), mesh.n_vertices - 2)
+    w, X = sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM", v0=v0)
+    order = np.argsort(w)[:k]
+    w, X = w[order], X[:, order]
+    norms = np.sqrt(np.real(np.einsum("vk,vk->k", X.conj(), M @ X)))
+    X = X * (np.sqrt(area) / norms)
+    ph = np.angle(X[0])
+    X = X * np.exp(-1j * ph)
+    if return_all:
+        return X, w
+    return X[:, 0], float(w[0])
