@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from verification import SCHEMA, adapters, cli
 from verification.adapters.base import Implementation
 from verification.adapters.libigl_adapter import LibiglAdapter
-from verification.checks.convergence import fit_rate
+from verification.checks.convergence import count_below, fit_rate, sphere_spectrum
 from verification.corpus import SHARED_MESHES, shared_mesh_dir
 
 REPO = Path(__file__).resolve().parent.parent
@@ -171,6 +171,23 @@ def test_fit_rate_recovers_a_power_law():
     assert abs(p - 2.0) < 0.01 and abs(c - math.log(7.0)) < 0.05
 
 
+def test_inertia_count_and_spectrum_match_a_dense_solve():
+    """The inertia count that guards eigsh against missed multiplet members, and the sparse
+    spectrum itself, agree with a dense generalized eigensolve on icosphere(2)."""
+    import scipy.linalg as la
+    from refimpl import families
+
+    m = families.icosphere(2)
+    lib = LibiglAdapter()
+    L = lib.evaluate("cotan_laplacian", m.V, m.F)
+    M = lib.evaluate("mass_matrix[barycentric]", m.V, m.F)
+    dense = la.eigh(L.toarray(), M.toarray(), eigvals_only=True)
+    for tau in (0.5, 3.0, 7.5, 13.0, 21.0):
+        assert count_below(L, M, tau) == int((dense < tau).sum())
+    w, _ = sphere_spectrum(L, M, 4)
+    np.testing.assert_allclose(w, dense[:25], rtol=1e-9, atol=1e-9)
+
+
 def test_corpus_table_matches_manifest():
     """The literal expected-topology table agrees with MANIFEST.md's chi and loops columns."""
     manifest = MESHES / "MANIFEST.md"
@@ -249,16 +266,18 @@ DEFECTS = {
         {"identity.gauss_bonnet", "identity.mass_total_area[kind=galerkin]"},
         {"cotan_laplacian": "parity.cotan_laplacian"},
     ),
+    # A scale error in L (or in M) moves every eigenvalue by the same factor, so the study
+    # fails every cluster; asserted once here, since the refinement study is the slow part.
     "defect-laplacian2x": (
         {"identity.embedding_dirichlet_energy",
-         "convergence.sphere_spectrum[kind=barycentric,l=3]"},
+         "convergence.sphere_spectrum[kind=barycentric,l=3]",
+         "convergence.sphere_spectrum[kind=galerkin,l=2]"},
         {"identity.laplacian_constant_kernel", "identity.laplacian_symmetry"},
         {"cotan_laplacian": "parity.cotan_laplacian"},
     ),
     "defect-mass2x": (
         {"identity.mass_total_area[kind=galerkin]", "identity.mass_total_area[kind=mixed]",
-         "identity.mass_first_moment[kind=barycentric]",
-         "convergence.sphere_spectrum[kind=galerkin,l=2]"},
+         "identity.mass_first_moment[kind=barycentric]"},
         {"identity.embedding_dirichlet_energy", "identity.mass_symmetry[kind=galerkin]"},
         {"mass_matrix[galerkin]": "parity.mass_matrix[kind=galerkin]"},
     ),

@@ -36,24 +36,51 @@ def fit_rate(h: np.ndarray, err: np.ndarray) -> tuple[float, float]:
     return float(p), float(c)
 
 
-def sphere_spectrum(L, M, lmax: int) -> np.ndarray:
-    """The (lmax+1)² smallest eigenvalues of L x = λ M x, ascending.
+def count_below(L, M, tau: float) -> int:
+    """Number of eigenvalues of L x = λ M x below ``tau`` (M SPD), by Sylvester's law of
+    inertia: it equals the number of negative pivots of a symmetric LDLᵀ of L − τM. SuperLU
+    gives one when restricted to diagonal pivots under a symmetric ordering (then U = D Lᵀ)."""
+    lu = sla.splu((L - tau * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        raise RuntimeError("SuperLU pivoted off the diagonal: no inertia available")
+    return int((lu.U.diagonal() < 0).sum())
+
+
+def sphere_spectrum(L, M, lmax: int) -> tuple[np.ndarray, int]:
+    """The (lmax+1)² smallest eigenvalues of L x = λ M x, ascending, and the number of
+    eigsh attempts it took.
 
     Shift-invert about σ = −1: L − σM = L + M is SPD for a PSD L and SPD M, so the sparse LU
     is well posed although L itself is singular, and the eigenvalues nearest −1 are the
     smallest ones.
 
-    Lanczos can miss one member of a nearly degenerate multiplet and return a value of the
-    next cluster instead (seen on icosphere(3), l = 4, about 1 run in 20), which would
-    corrupt the fit. One whole extra cluster (l = lmax+1) is computed as a buffer and
-    discarded, and the start vector is fixed so that runs are reproducible.
+    Lanczos can miss one member of a nearly degenerate multiplet and silently return a value
+    of the next cluster instead (seen on icosphere(3) and (4), l = 4, mixed and barycentric
+    masses), which corrupts the fit. So one extra cluster (l = lmax+1) is computed, the count
+    of eigenvalues below the midpoint τ between the last kept and the first extra value is
+    verified by inertia (:func:`count_below`), and a failed count is retried with another
+    start vector and a larger Krylov space. Start vectors are seeded: runs are reproducible.
+    ARPACK's relative tolerance 1e-10 (instead of machine precision) halves the solve time and
+    is six orders below the smallest discretization error measured (~1e-4 at level 6).
     """
+    n = L.shape[0]
     n_keep = (lmax + 1) ** 2
-    k = min((lmax + 2) ** 2, L.shape[0] - 2)
-    v0 = np.random.default_rng(0).standard_normal(L.shape[0])
-    w = sla.eigsh(L.tocsc(), k=k, M=M.tocsc(), sigma=-1.0, which="LM", v0=v0,
-                  return_eigenvectors=False)
-    return np.sort(w)[:n_keep]
+    k = (lmax + 2) ** 2
+    if k >= n - 1:
+        raise ValueError(f"mesh too small ({n} vertices) for {k} eigenvalues")
+    L, M = L.tocsc(), M.tocsc()
+    counts = []
+    for attempt, ncv_factor in enumerate((2, 3, 4)):
+        v0 = np.random.default_rng(attempt).standard_normal(n)
+        w = np.sort(sla.eigsh(L, k=k, M=M, sigma=-1.0, which="LM", v0=v0, tol=1e-10,
+                              ncv=min(n - 1, ncv_factor * k + 1), return_eigenvectors=False))
+        tau = 0.5 * (w[n_keep - 1] + w[n_keep])
+        counts.append(count_below(L, M, tau))
+        if counts[-1] == n_keep:
+            return w[:n_keep], attempt + 1
+    raise RuntimeError(f"eigsh kept missing eigenvalues: inertia counts {counts} below the "
+                       f"cut, expected {n_keep}")
 
 
 class SphereSpectrum(Check):
@@ -91,17 +118,18 @@ class SphereSpectrum(Check):
         label = self.mesh_label(quick)
         ls = np.arange(lmax + 1)
         exact = ls * (ls + 1.0)
-        hs, nvs, means, maxes, secs = [], [], [], [], []
+        hs, nvs, means, maxes, secs, tries = [], [], [], [], [], []
         for level in levels:
             V, F = ctx.sphere(level)
             t0 = time.perf_counter()
             try:
                 L = impl.evaluate("cotan_laplacian", V, F)
                 M = impl.evaluate(mass_key(params["kind"]), V, F)
-                w = sphere_spectrum(L, M, lmax)
+                w, attempts = sphere_spectrum(L, M, lmax)
             except Exception as exc:  # noqa: BLE001  (an eigen-solve failure is a finding)
                 return [self._fail_all(label, impl.name, params, lmax, level, exc)]
             secs.append(time.perf_counter() - t0)
+            tries.append(attempts)
             clusters = [w[l * l:(l + 1) ** 2] for l in ls]
             mean_err = [abs(c.mean() - e) / max(e, 1.0) for c, e in zip(clusters, exact)]
             max_err = [np.abs(c - e).max() / max(e, 1.0) for c, e in zip(clusters, exact)]
@@ -133,6 +161,7 @@ class SphereSpectrum(Check):
                 "l1_mean_rel_error": means[:, 1],
                 "l0_eigenvalue": means[:, 0],
                 "solve_seconds": secs,
+                "eigsh_attempts": tries,
                 "mass_kind": params["kind"],
             }
             out.append(self.make(label, impl.name, {**params, "l": l}, measured=rate,
