@@ -7,11 +7,14 @@ See ``chapters/03_vertex_based.py`` for the derivation and conventions.
 
 from .connection import (corner_edge_angles, edge_transport, face_curvature,  # noqa: F401
                          half_edge_transport, rescale_factors, wrap_angle)
+from .frames import vertex_to_world, world_to_vertex  # noqa: F401
+from .index import index_numerators, singularity_index  # noqa: F401
 from .operators import (connection_laplacian, element_integrals, mass_matrix,  # noqa: F401
                         smoothest_field)
 
 __all__ = [
     "rescale_factors", "corner_edge_angles", "half_edge_transport", "edge_transport",
     "face_curvature", "wrap_angle", "mass_matrix", "connection_laplacian", "smoothest_field",
-    "element_integrals",
+    "element_integrals", "vertex_to_world", "world_to_vertex", "singularity_index",
+    "index_numerators",
 ]

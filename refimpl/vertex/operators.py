@@ -181,6 +181,7 @@ def smoothest_field(mesh, n: int = 1, *, lumped: bool = False, k: int = 1,
     X = X * (np.sqrt(area) / norms)
     ph = np.angle(X[0])
     X = X * np.exp(-1j * ph)
+    X[0] = np.abs(X[0])  # exactly real (the rotation leaves a round-off imaginary part)
     if return_all:
         return X, w
     return X[:, 0], float(w[0])
