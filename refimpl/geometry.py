@@ -75,7 +75,7 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 def area_vectors_and_lengths(V: np.ndarray, F: np.ndarray):
     """Both ``face_area_vectors`` and ``local_edge_lengths_squared`` from one gather of the
     corner positions (what validation needs; the gathers dominate on large meshes)."""
-    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    p0, p1, p2 = (np.take(V, F[:, k], axis=0) for k in range(3))  # take: 2x faster than V[i]
     e0, e1, e2 = p2 - p1, p0 - p2, p1 - p0  # edge opposite corner k, in traversal direction
     l2 = np.stack([np.einsum("fi,fi->f", e, e) for e in (e0, e1, e2)], axis=1)
     return cross(e2, -e1), l2

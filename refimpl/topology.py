@@ -28,8 +28,8 @@ __all__ = [
     "EdgeIncidence",
     "edge_incidence",
     "face_adjacency_components",
-    "vertex_fan_count",
-    "inconsistent_edges",
+    "pinched_vertices",
+    "edge_slot_table",
     "orientation_double_cover",
     "interior_edge_slots",
     "edge_faces_table",
@@ -107,20 +107,28 @@ def interior_edge_slots(inc: EdgeIncidence):
     return two, inc.slots_by_edge[start], inc.slots_by_edge[start + 1]
 
 
-def edge_faces_table(inc: EdgeIncidence):
-    """(nE, 2) int64: the face traversing each edge low->high, and high->low (-1 if none).
+def edge_slot_table(inc: EdgeIncidence):
+    """(nE, 2) int64 half-edge slots ``3 f + k`` of every edge: column 0 the slot traversing it
+    low->high (sign +1), column 1 the one traversing it high->low; -1 where there is none.
 
-    Also returns the matching local edge index within each face, (nE, 2), -1 if none. Assumes
-    a consistently oriented manifold: each edge has at most one face of each sign.
+    Also returns the ids of edges that some column would need twice: interior edges that both
+    faces traverse the same way (an inconsistent orientation). Their rows are unreliable.
     """
     n_edges = len(inc.edges)
-    slots = np.arange(inc.face_edges.size)
-    col = (inc.face_edge_signs.ravel() < 0).astype(np.int64)
-    table = np.full((n_edges, 2), -1, dtype=np.int64)
-    local = np.full((n_edges, 2), -1, dtype=np.int64)
-    table[inc.face_edges.ravel(), col] = slots // 3
-    local[inc.face_edges.ravel(), col] = slots % 3
-    return table, local
+    e = inc.face_edges.ravel()
+    key = 2 * e + (inc.face_edge_signs.ravel() < 0)
+    twice = np.flatnonzero(np.bincount(key, minlength=2 * n_edges) > 1) // 2
+    table = np.full(2 * n_edges, -1, dtype=np.int64)
+    table[key] = np.arange(len(key))
+    return table.reshape(n_edges, 2), np.unique(twice)
+
+
+def edge_faces_table(slot_table: np.ndarray):
+    """(nE, 2) faces and (nE, 2) local edge indices from :func:`edge_slot_table` (-1 if none):
+    column 0 is the face traversing the edge low->high (the face on its left seen from
+    outside), column 1 the face traversing it high->low."""
+    face, local = np.divmod(slot_table, 3)
+    return np.where(slot_table >= 0, face, -1), np.where(slot_table >= 0, local, -1)
 
 
 def face_adjacency_components(inc: EdgeIncidence):
@@ -131,13 +139,6 @@ def face_adjacency_components(inc: EdgeIncidence):
         (np.ones(len(a), dtype=np.int8), (a // 3, b // 3)), shape=(n_faces, n_faces)
     )
     return connected_components(graph, directed=False)
-
-
-def inconsistent_edges(inc: EdgeIncidence) -> np.ndarray:
-    """Ids of interior edges that both of their faces traverse in the same direction."""
-    e, a, b = interior_edge_slots(inc)
-    signs = inc.face_edge_signs.ravel()
-    return e[signs[a] == signs[b]]
 
 
 def orientation_double_cover(inc: EdgeIncidence):
@@ -175,33 +176,34 @@ def orientation_double_cover(inc: EdgeIncidence):
     return non_orientable, flip
 
 
-def corner_next_ccw(face_edges: np.ndarray, edge_faces: np.ndarray, edge_local: np.ndarray):
+def corner_next_ccw(inc: EdgeIncidence, slot_table: np.ndarray) -> np.ndarray:
     """For each corner, the next corner at the same vertex, counter-clockwise (-1 at boundary).
 
     Corner (f, k) at vertex v sees the face after f, CCW around v seen from outside, across the
-    edge from v to F[f, k+2]: that edge is local edge ``k+1`` of f. Requires a consistently
+    edge from v to F[f, k+2]: that edge is local edge ``k+1`` of f, i.e. slot ``3 f + k+1``.
+    The face across it holds the edge's other column of ``slot_table``, as local edge m
+    running v -> F[f, k+2]; its start v is that face's corner m+1. Requires a consistently
     oriented, edge-manifold mesh.
     """
-    n_faces = len(face_edges)
-    f = np.repeat(np.arange(n_faces), 3)
-    e = face_edges[:, NEXT].ravel()
-    # f traverses that edge in one direction; the face across it sits in the other column.
-    ef = edge_faces.ravel()
-    other = 2 * e + (ef[2 * e] == f)
-    g = ef[other]
-    m = edge_local.ravel()[other]
-    # In g the edge is local edge m running v -> F[f, k+2]; its start v is corner m+1 of g.
-    nxt = 3 * g + NEXT[m]  # m = -1 where g = -1: NEXT[-1] is harmless, masked below
-    nxt[g < 0] = -1
+    n_faces = len(inc.face_edges)
+    slot = (3 * np.arange(n_faces)[:, None] + NEXT).ravel()
+    e = inc.face_edges.ravel()[slot]
+    col = inc.face_edge_signs.ravel()[slot] > 0  # other column: 1 if this one is 0
+    other = slot_table.ravel()[2 * e + col]
+    # other = 3 g + m; corner m+1 of g is other + (NEXT[m] - m) = other + (1, 1, -2)[m]
+    nxt = other + np.array([1, 1, -2])[other % 3]
+    nxt[other < 0] = -1
     return nxt
 
 
-def vertex_fan_count(F: np.ndarray, next_corner: np.ndarray, n_vertices: int) -> np.ndarray:
-    """(nV,) int64: number of fans (maximal edge-connected groups of incident faces) at every
-    vertex, from the CCW corner map of an oriented edge-manifold mesh.
+def pinched_vertices(F: np.ndarray, next_corner: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Vertices whose incident faces form more than one fan, from the CCW corner map of an
+    oriented edge-manifold mesh.
 
-    Each fan is one chain or cycle of ``next_corner``; a manifold vertex has one, a pinch point
-    several, an unreferenced vertex none.
+    Each fan is one chain or cycle of ``next_corner``, i.e. one connected component of the
+    corner graph. Every referenced vertex has at least one, so the mesh is vertex-manifold iff
+    there are exactly as many components as referenced vertices; only otherwise are the
+    components attributed to vertices.
     """
     has = next_corner >= 0
     src = np.flatnonzero(has)
@@ -209,10 +211,12 @@ def vertex_fan_count(F: np.ndarray, next_corner: np.ndarray, n_vertices: int) ->
     graph = sp.coo_matrix((np.ones(len(src), dtype=np.int8), (src, next_corner[has])),
                           shape=(n, n))
     n_fans, label = connected_components(graph, directed=False)
-    if n_fans == n_vertices:  # the common case: one fan per (referenced) vertex
-        return np.ones(n_vertices, dtype=np.int64)
+    referenced = np.bincount(F.ravel(), minlength=n_vertices) > 0
+    if n_fans == referenced.sum():
+        return np.empty(0, dtype=np.int64)
     _, corner = np.unique(label, return_index=True)
-    return np.bincount(F.ravel()[corner], minlength=n_vertices)
+    fans = np.bincount(F.ravel()[corner], minlength=n_vertices)
+    return np.flatnonzero(fans > 1)
 
 
 def order_lists(successor: np.ndarray):

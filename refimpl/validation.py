@@ -153,7 +153,7 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
             f"{inc.edge_face_count[bad[0]]} faces",
         )
     flipped = np.empty(0, dtype=np.int64)
-    wrong_way = T.inconsistent_edges(inc)
+    slot_table, wrong_way = T.edge_slot_table(inc)
     if len(wrong_way):
         non_orientable, flip = T.orientation_double_cover(inc)
         if len(non_orientable):
@@ -176,15 +176,15 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         area_vectors[flipped] *= -1.0
         l2[flipped] = l2[flipped][:, [0, 2, 1]]
         inc = T.edge_incidence(F, len(V))
-    edge_faces, edge_local = T.edge_faces_table(inc)
-    next_corner = T.corner_next_ccw(inc.face_edges, edge_faces, edge_local)
-    fans = T.vertex_fan_count(F, next_corner, len(V))
-    bad = np.flatnonzero(fans > 1)
+        slot_table, _ = T.edge_slot_table(inc)
+    next_corner = T.corner_next_ccw(inc, slot_table)
+    bad = T.pinched_vertices(F, next_corner, len(V))
     if len(bad):
         raise E.NonManifoldVertexError.listing(
             "non-manifold (pinched) vertices whose faces form several fans",
             _original(bad, vertex_map),
         )
+    edge_faces, edge_local = T.edge_faces_table(slot_table)
     return ValidatedArrays(V, F, inc, vertex_map, flipped, edge_faces, edge_local,
                            next_corner, area_vectors, l2)
 
