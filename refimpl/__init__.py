@@ -16,3 +16,5 @@ try:  # the scalar operators land with the codegen pipeline
     __all__ += ["cotan_laplacian", "mass_matrix"]
 except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not exist yet
     pass
+
+from . import face  # noqa: E402,F401  (face-based fields, notes Part I; chapter 01)

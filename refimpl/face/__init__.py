@@ -1,0 +1,20 @@
+"""Face-based (piecewise-constant) tangent vector fields: notes Part I §1–§4.
+
+Submodules: :mod:`.frames` (encoding, Eq. 7), :mod:`.gradients` (hat / Crouzeix–Raviart
+gradients, J, A), :mod:`.operators` (Eq. 8–12), :mod:`.hodge` (Eq. 13–14, harmonic fields,
+boundary conditions, unified bases), :mod:`.laplacian` (Eq. 15). Derivations and pictures:
+``chapters/01_face_based.py``.
+"""
+
+from .frames import *  # noqa: F401,F403
+from .frames import __all__ as _frames_all
+from .gradients import *  # noqa: F401,F403
+from .gradients import __all__ as _gradients_all
+from .hodge import *  # noqa: F401,F403
+from .hodge import __all__ as _hodge_all
+from .laplacian import *  # noqa: F401,F403
+from .laplacian import __all__ as _laplacian_all
+from .operators import *  # noqa: F401,F403
+from .operators import __all__ as _operators_all
+
+__all__ = _frames_all + _gradients_all + _operators_all + _hodge_all + _laplacian_all
