@@ -278,3 +278,17 @@ def test_cr_laplacian_spectrum_sphere_second_order():
         e3.append(abs(w[9:16].mean() - 12.0) / 12.0)
     assert abs(_fit(hs, e2) - 2.0) <= 0.1
     assert abs(_fit(hs, e3) - 2.0) <= 0.1
+
+
+def test_de_rham_energy_is_twice_E_A_errata_E8():
+    """Eq. 15 with the Galerkin divergence approximates ∫ div² + ∫ curl² (= 2 E_A of Eq. 5):
+    for u = ∇z on the unit sphere, div u = Δ_S z = −2z, curl u = 0, so the limit is
+    ∫ 4 z² dA = 16π/3 (hand computation), reached at rate 2."""
+    hs, err = [], []
+    for level in (2, 3, 4, 5):
+        m = families.icosphere(level)
+        u = _project(m, np.tile([0.0, 0.0, 1.0], (m.n_faces, 1)))
+        hs.append(m.mean_edge_length)
+        err.append(abs(face.de_rham_energy(m, u) / (16 * np.pi / 3) - 1.0))
+    assert abs(_fit(hs, err) - 2.0) <= 0.1
+    assert err[-1] < 1e-3
