@@ -7,13 +7,24 @@ Exit status: 0 if no result failed (skipped results do not fail a run), 1 if any
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per process, set before numpy is first imported (so only when run as a
+# program; an importing application keeps its own setting, as does a user who exports the
+# variable). The eigen-solves are dominated by single-threaded SuperLU, and a threaded
+# OpenBLAS on a busy machine oversubscribes the cores: eigsh on icosphere(5) took 13 s
+# instead of 1.3 s in our measurements. Parallelism belongs across processes. (The imports
+# below therefore follow this statement on purpose.)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import sys
 
 from . import SCHEMA, __version__
 from . import adapters
 from .checks import ALL_CHECKS, select
-from .checks.base import FAIL
+from .checks.base import FAIL, Result
 from .corpus import (
     FULL_FAMILIES,
     INVALID_SHARED_MESHES,
@@ -99,8 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     except (VerificationError, ValueError) as exc:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
-
-    from .checks.base import Result
 
     impls, setup_failures = [], []
     for n in impl_names:

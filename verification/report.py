@@ -172,9 +172,13 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
     ]
     for r in payload["results"]:
         cmp = {"le": "≤ ", "abs": "± ", "equal": "= "}.get(r["comparison"], "")
+        measured = _fmt(r["measured"])
+        if r["comparison"] == "abs" and isinstance(r["measured"], float):
+            # 3 digits cannot show a 1e-12 deviation from 2πχ; print the deviation itself
+            measured += f" (Δ {abs(r['measured'] - r['expected']):.2e})"
         lines.append(
             f"| {r['status']} | `{r['key']}` | {r['mesh']} | {r['implementation']} | "
-            f"{_cell(_fmt(r['measured']))} | {_cell(_fmt(r['expected']))} | "
+            f"{_cell(measured)} | {_cell(_fmt(r['expected']))} | "
             f"{cmp}{_fmt(r['tolerance'])} | {_cell(r['equation'])} | {r['seconds']:.3f} | "
             f"{_cell(r['message'])} |")
     groups = _convergence_groups(payload)
