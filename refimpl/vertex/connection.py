@@ -50,6 +50,28 @@ _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 
 
+def segment_exclusive_cumsum(values: np.ndarray, seg_first: np.ndarray) -> np.ndarray:
+    """Exclusive prefix sums restarted at every segment: ``out[k] = Σ values[seg_first[k]:k]``.
+
+    Entries of one segment are contiguous and ``seg_first[k]`` is the first entry of k's
+    segment. Summed sequentially *within* each segment (one vectorized step per position, so
+    the loop runs max-segment-length times, not once per element): a global cumulative sum
+    would carry an absolute round-off growing with the number of earlier segments (1e-11 rad
+    after 10⁴ vertices), which breaks the exact agreement of angles seen from two faces.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    out = np.zeros_like(values)
+    if len(values) == 0:
+        return out
+    pos = np.arange(len(values)) - seg_first
+    order = np.argsort(pos, kind="stable")
+    bounds = np.searchsorted(pos[order], np.arange(1, int(pos.max()) + 2))
+    for l in range(1, int(pos.max()) + 1):
+        ks = order[bounds[l - 1]:bounds[l]]
+        out[ks] = out[ks - 1] + values[ks - 1]
+    return out
+
+
 def wrap_angle(x):
     """Map angles (radians) to ``(−π, π]``, elementwise."""
     x = np.asarray(x, dtype=np.float64)
@@ -88,10 +110,9 @@ def corner_edge_angles(mesh) -> tuple[np.ndarray, np.ndarray]:
     alpha = np.asarray(mesh.corner_angles)[f, c]
     r = rescale_factors(mesh)
     # exclusive cumulative angle along each fan (entries of one vertex are contiguous, in order)
-    csum = np.cumsum(alpha)
     start = np.flatnonzero(np.r_[True, v[1:] != v[:-1]])
     seg_first = np.repeat(start, np.diff(np.r_[start, len(v)]))
-    before = csum - alpha - (csum[seg_first] - alpha[seg_first])
+    before = segment_exclusive_cumsum(alpha, seg_first)
     theta_next = np.empty(F.shape)
     theta_next[f, c] = r[v] * before
     theta_prev = theta_next + r[F] * np.asarray(mesh.corner_angles)

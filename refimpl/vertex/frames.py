@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .connection import rescale_factors
+from .connection import rescale_factors, segment_exclusive_cumsum
 
 __all__ = ["vertex_to_world", "world_to_vertex", "polar_knots"]
 
@@ -48,8 +48,7 @@ def polar_knots(mesh):
     # unwrap along each fan: consecutive differences taken in [0, 2π)
     diff = np.mod(np.diff(ang, prepend=0.0), TWO_PI)
     diff[first] = 0.0
-    cs = np.cumsum(diff)
-    beta = cs - cs[seg_first]
+    beta = segment_exclusive_cumsum(diff, seg_first) + diff
     # rescaled angles: cumulative r α over ring faces (boundary rings: last slot has no face)
     F = np.asarray(mesh.F)
     alpha = np.zeros(len(rv))
@@ -58,8 +57,7 @@ def polar_knots(mesh):
     c = np.argmax(F[f] == owner_r[has][:, None], axis=1)
     alpha[has] = np.asarray(mesh.corner_angles)[f, c]
     r = rescale_factors(mesh)
-    ca = np.cumsum(alpha)
-    theta = r[owner_r] * (ca - alpha - (ca[seg_first] - alpha[seg_first]))
+    theta = r[owner_r] * segment_exclusive_cumsum(alpha, seg_first)
     # closing knot (2π, 2π) after each vertex's ring
     new_counts = counts + 1
     offsets = np.concatenate([[0], np.cumsum(new_counts)])
@@ -75,8 +73,7 @@ def polar_knots(mesh):
 
 
 def _map(mesh, angle, src, dst):
-    offsets, owner, knots = polar_knots(mesh)[0], polar_knots(mesh)[1], polar_knots(mesh)
-    off, own, B, T = knots
+    off, own, B, T = polar_knots(mesh)
     K = {"beta": B, "theta": T}
     a, b = K[src], K[dst]
     q = np.mod(angle, TWO_PI)
