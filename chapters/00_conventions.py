@@ -440,6 +440,52 @@ KERNELS = [
     ),
 ]
 
+# %% [markdown]
+# The stiffness is intrinsic: it depends on the triangle only through its
+# metric. With squared edge lengths `ℓ_k = e_k · e_k` and `e0 + e1 + e2 = 0`,
+# every dot product is a combination of them, `e_i · e_j = (ℓ_k − ℓ_i − ℓ_j)/2`
+# for `{i, j, k} = {0, 1, 2}`, so `K_ij = e_i · e_j / (4|t|)` needs nothing but
+# the three `ℓ_k` and the area. This is the form `refimpl.scalar` assembles
+# from: the mesh has both arrays cached, so the Laplacian costs a few array
+# operations per face instead of a second pass over the corner positions.
+# We check the identity on the (a, b) parametrization of §5 (where
+# `ℓ_0 = g00 − 2 g01 + g11`, `ℓ_1 = g11`, `ℓ_2 = g00`), and Heron's formula
+# `16|t|² = 2(ℓ0ℓ1 + ℓ1ℓ2 + ℓ2ℓ0) − (ℓ0² + ℓ1² + ℓ2²)` along with it.
+
+# %%
+L2 = sp.Matrix(1, 3, lambda _, k: sp.Symbol(f"l2_{k}", positive=True))
+A_t = sp.Symbol("A", positive=True)
+
+
+def edot_lengths(i, j):
+    """e_i . e_j from squared lengths (e0 + e1 + e2 = 0)."""
+    return L2[i] if i == j else (L2[3 - i - j] - L2[i] - L2[j]) / 2
+
+
+K_len = sp.Matrix(3, 3, lambda i, j: edot_lengths(i, j) / (4 * A_t))
+len_ab = {L2[k]: dot_ab(E_ab[k], E_ab[k]) for k in range(3)}
+for i in range(3):
+    for j in range(3):
+        assert sp.expand(edot_lengths(i, j).subs(len_ab) - dot_ab(E_ab[i], E_ab[j])) == 0
+heron = 2 * (L2[0] * L2[1] + L2[1] * L2[2] + L2[2] * L2[0]) - sum(x**2 for x in L2)
+assert sp.expand(heron.subs(len_ab) - 4 * detG) == 0  # 16|t|^2 = 4 det G
+assert sp.simplify(K_len.subs(len_ab).subs(A_t, root / 2) - K_int) == sp.zeros(3, 3)
+DERIVED["p1_stiffness_from_lengths"] = K_int.subs(to_xyz)  # same integral, other inputs
+KERNELS.append(
+    emit.Kernel(
+        "p1_stiffness_from_lengths", K_len,
+        (emit.ArrayInput("L2", sp.Array([L2[k] for k in range(3)]),
+                         "Squared lengths of the edges opposite the corners,\n"
+                         "L2[t, k] = |p_{k+2} - p_{k+1}|^2 (length² units)."),
+         emit.ArrayInput("area", A_t, "Triangle areas |t| (length² units), e.g. from\n"
+                         "the cross product, which stays accurate on thin triangles.")),
+        "Element stiffness K[t, i, j] = ∫_t ∇φ_i · ∇φ_j dA from the metric alone:\n"
+        "K_ij = e_i · e_j / (4|t|) with e_i · e_j = (ℓ_k − ℓ_i − ℓ_j)/2 (dimensionless).\n"
+        "Equal to p1_stiffness on the embedded triangle; summed over faces it is the\n"
+        "positive semi-definite cotan Laplacian of notes Part I Eq. 11.",
+    )
+)
+
 result = emit.publish(
     "p1",
     KERNELS,

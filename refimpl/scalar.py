@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from ._generated import p1
+from .geometry import area_vectors_and_lengths
 
 __all__ = ["cotan_laplacian", "mass_matrix", "MASS_KINDS"]
 
@@ -35,6 +36,18 @@ def _corners(mesh) -> np.ndarray:
     F = np.asarray(mesh.F)
     # np.take on the flat index is about twice as fast as V[F] for large meshes
     return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
+
+
+def _metric(mesh):
+    """Squared opposite-edge lengths (nF, 3) and areas (nF,): the mesh's cached arrays, or,
+    for a bare (V, F) mesh, the same formulas as TriMesh (so both routes agree bitwise)."""
+    l2 = getattr(mesh, "local_edge_lengths_squared", None)
+    area = getattr(mesh, "face_areas", None)
+    if l2 is None or area is None:
+        vec, l2 = area_vectors_and_lengths(np.asarray(mesh.V, dtype=np.float64),
+                                           np.asarray(mesh.F))
+        area = 0.5 * np.sqrt(np.einsum("fi,fi->f", vec, vec))
+    return l2, area
 
 
 def _n_vertices(mesh) -> int:
@@ -78,7 +91,8 @@ def cotan_laplacian(mesh) -> sps.csr_matrix:
 
     Notes Part I §3, Eq. 11: ``(L f)_i = Σ_j ½ (cot α_ij + cot β_ij)(f_i − f_j)``,
     assembled from the element stiffness ``∫_t ∇φ_i · ∇φ_j dA`` (kernel
-    ``p1_stiffness``; its off-diagonal entries are ``−½ cot`` of the opposite angle).
+    ``p1_stiffness_from_lengths`` on the mesh's cached squared edge lengths and areas; its
+    off-diagonal entries are ``−½ cot`` of the opposite angle).
 
     Parameters
     ----------
@@ -93,7 +107,9 @@ def cotan_laplacian(mesh) -> sps.csr_matrix:
         ``-igl.cotmatrix(V, F)``. On a boundary edge only the one existing angle
         contributes (natural, i.e. Neumann, boundary condition).
     """
-    return _assemble_symmetric(mesh, p1.p1_stiffness(_corners(mesh)))
+    l2, area = _metric(mesh)
+    # The intrinsic kernel reuses the mesh's cached metric (no second pass over V[F]).
+    return _assemble_symmetric(mesh, p1.p1_stiffness_from_lengths(l2, area))
 
 
 def mass_matrix(mesh, kind: str) -> sps.csr_matrix:

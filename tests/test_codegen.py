@@ -87,6 +87,23 @@ def test_kernel_equals_derived_integral(chapter00, name):
             assert np.abs(got[t] - ref).max() <= 1e-13 * scale, (name, t)
 
 
+def test_intrinsic_stiffness_equals_derived_integral(chapter00):
+    """The kernel fed with squared lengths and areas (computed from P in float64) against
+    the chapter's coordinate integral in 40-digit arithmetic."""
+    derived = chapter00["DERIVED"]["p1_stiffness_from_lengths"]
+    P_sym = chapter00["P"]
+    f = sp.lambdify([P_sym[k, c] for k in range(3) for c in range(3)], derived, modules="mpmath")
+    P = _random_triangles(60, seed=11)
+    e = P[:, [2, 0, 1]] - P[:, [1, 2, 0]]
+    L2 = np.einsum("tki,tki->tk", e, e)
+    area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    got = p1.p1_stiffness_from_lengths(L2, area)
+    with mpmath.workdps(40):
+        for t in range(len(P)):
+            ref = np.array(f(*[mpmath.mpf(float(v)) for v in P[t].ravel()]).tolist(), dtype=float)
+            assert np.abs(got[t] - ref).max() <= 1e-13 * np.abs(ref).max(), t
+
+
 def test_kernels_broadcast_over_batch_axes():
     P = _random_triangles(24, seed=3)
     flat = p1.p1_stiffness(P)

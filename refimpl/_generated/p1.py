@@ -10,7 +10,7 @@ axes of its inputs and processes elements in blocks of ``_CHUNK``.
 
 import numpy
 
-__all__ = ["circumcentric_areas", "mixed_voronoi_areas", "p1_hat_gradients", "p1_lumped_mass", "p1_mass", "p1_stiffness"]
+__all__ = ["circumcentric_areas", "mixed_voronoi_areas", "p1_hat_gradients", "p1_lumped_mass", "p1_mass", "p1_stiffness", "p1_stiffness_from_lengths"]
 
 _CHUNK = 16384
 
@@ -336,4 +336,51 @@ def p1_stiffness(P):
         _out[_s:_e, 2, 0] = x2
         _out[_s:_e, 2, 1] = x3
         _out[_s:_e, 2, 2] = x0*(e2_x**2 + e2_y**2 + e2_z**2)
+    return _out.reshape(_batch + (3, 3))
+
+
+def p1_stiffness_from_lengths(L2, area):
+    """Element stiffness K[t, i, j] = ∫_t ∇φ_i · ∇φ_j dA from the metric alone:
+    K_ij = e_i · e_j / (4|t|) with e_i · e_j = (ℓ_k − ℓ_i − ℓ_j)/2 (dimensionless).
+    Equal to p1_stiffness on the embedded triangle; summed over faces it is the
+    positive semi-definite cotan Laplacian of notes Part I Eq. 11.
+
+    Parameters
+    ----------
+    L2 : array_like, shape (..., 3), float64
+        Squared lengths of the edges opposite the corners,
+        L2[t, k] = |p_{k+2} - p_{k+1}|^2 (length² units).
+    area : array_like, shape (...), float64
+        Triangle areas |t| (length² units), e.g. from
+        the cross product, which stays accurate on thin triangles.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3), float64
+    """
+    _batch, (L2, area,) = _as_batch(((L2, (3,), numpy.float64), (area, (), numpy.float64),))
+    _n = L2.shape[0]
+    _out = numpy.empty((_n, 3, 3), dtype=numpy.float64)
+    for _s in range(0, _n, _CHUNK):
+        _e = _s + _CHUNK
+        l2_0 = L2[_s:_e, 0]
+        l2_1 = L2[_s:_e, 1]
+        l2_2 = L2[_s:_e, 2]
+        A = area[_s:_e]
+        x0 = (1/4)/A
+        x1 = (1/2)*l2_0
+        x2 = (1/2)*l2_1
+        x3 = (1/2)*l2_2
+        x4 = x0*(-x1 - x2 + x3)
+        x5 = x0*(-x1 + x2 - x3)
+        x6 = x0*(x1 - x2 - x3)
+        _out[_s:_e, 0, 0] = l2_0*x0
+        _out[_s:_e, 0, 1] = x4
+        _out[_s:_e, 0, 2] = x5
+        _out[_s:_e, 1, 0] = x4
+        _out[_s:_e, 1, 1] = l2_1*x0
+        _out[_s:_e, 1, 2] = x6
+        _out[_s:_e, 2, 0] = x5
+        _out[_s:_e, 2, 1] = x6
+        _out[_s:_e, 2, 2] = l2_2*x0
     return _out.reshape(_batch + (3, 3))
