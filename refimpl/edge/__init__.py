@@ -24,9 +24,8 @@ __all__ = [
     "EdgeFormError", "FormShapeError", "IndefiniteHodgeStarError", "SingularDesignError",
 ]
 
-try:
-    from .design import Design, design, stroke_constraints, vector_constraints  # noqa: F401
+from .design import (Constraints, Design, boundary_edges, design, edge_constraints,  # noqa: E402
+                     face_path, stroke_constraints, vector_constraints)
 
-    __all__ += ["Design", "design", "stroke_constraints", "vector_constraints"]
-except ImportError:  # pragma: no cover - while design.py is being written
-    pass
+__all__ += ["Constraints", "Design", "design", "edge_constraints", "vector_constraints",
+            "stroke_constraints", "face_path", "boundary_edges"]

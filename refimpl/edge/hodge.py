@@ -40,10 +40,21 @@ __all__ = ["HodgeDecomposition", "hodge_decomposition", "harmonic_basis",
            "harmonic_dimension", "cohomology_generators", "solve_pinned"]
 
 
+def sparse_factor(A: sps.spmatrix, symmetric: bool = True):
+    """Sparse LU (SuperLU) of a nonsingular matrix. ``symmetric=True`` (structurally
+    symmetric, diagonally pivotable matrices such as SPD ones): minimum degree on Aᵀ + A in
+    SuperLU's symmetric mode (diagonal pivots), so the fill-reducing order survives
+    pivoting; without it partial pivoting can destroy the order (300× slower on a 30k-edge
+    Hodge Laplacian). ``symmetric=False`` (saddle-point systems with a zero block): COLAMD
+    with partial pivoting."""
+    if symmetric:
+        return splu(sps.csc_matrix(A), permc_spec="MMD_AT_PLUS_A",
+                    options=dict(SymmetricMode=True))
+    return splu(sps.csc_matrix(A), permc_spec="COLAMD")
+
+
 def _spd_solver(A: sps.spmatrix):
-    """Sparse LU (SuperLU, symmetric minimum-degree ordering) of a nonsingular matrix."""
-    lu = splu(sps.csc_matrix(A), permc_spec="MMD_AT_PLUS_A")
-    return lu.solve
+    return sparse_factor(A).solve
 
 
 def solve_pinned(A: sps.csr_matrix, b: np.ndarray, groups: np.ndarray, singular: np.ndarray
@@ -148,7 +159,7 @@ def cohomology_generators(mesh, boundary: str = "tangential") -> np.ndarray:
     R = -(D1[rows][:, gens] @ np.eye(len(gens)))
     if S.shape[0] != S.shape[1]:  # pragma: no cover - a topology inconsistency
         raise EdgeFormError(f"tree-cotree system is {S.shape}, not square")
-    Z[C] = splu(sps.csc_matrix(S), permc_spec="COLAMD").solve(R)
+    Z[C] = sparse_factor(S, symmetric=False).solve(R)
     del seen, uniq
     return Z
 

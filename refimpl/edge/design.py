@@ -1,0 +1,384 @@
+"""Vector field design with discrete 1-forms after Fisher et al. 2007 (notes Part II §4).
+
+The field c (nE,) minimizes the least-squares residual of the stack of §4.1,
+
+    ‖d1 c − r‖²_⋆2 + ‖δ1 c − s‖²_⋆0 + ‖Z c − c_z‖²_W,
+
+whose normal equations are ``(M + Zᵀ W Z) c = d1ᵀ ⋆2 r + ⋆1 d0 s + Zᵀ W c_z`` (M of Eq. 17;
+``d1ᵀ ⋆2 = ⋆1 δ2`` and ``δ1ᵀ ⋆0 = ⋆1 d0``, so no inverse of ⋆1 is needed).
+
+* ``s`` (nV,): prescribed **pointwise** codifferential δ1 c per vertex, positive at sinks and
+  negative at sources (δ = −div); ``r`` (nF,): prescribed **integrated** curl per face,
+  positive for vortices turning counter-clockwise seen from outside (r_t/|t| = strength).
+  Where they are not compatible, the zero-mean corrections of §4.2 are applied per connected
+  component: ``ŝ = s − s̄`` with the ⋆0-weighted mean s̄ = Σ s_i ⋆0_i / Σ ⋆0_i, and
+  ``r̂_t = r_t − r̄ |t|`` with r̄ = Σ r_t / A. (They are the ⋆0- and ⋆2-orthogonal projections
+  onto the attainable right-hand sides, hence the least-squares optimum.)
+* Constraints Z (:class:`Constraints`): edge values (Eq. 20), vector constraints Z1–Z3
+  (three edges of a face get ``u · p_ij``), strokes (every edge a face path crosses gets
+  ``t · p_ij`` with t the stroke velocity). W = per-row weights ≥ 0.
+* Boundary conditions (``boundary``):
+
+  - ``"tangential"``: the natural condition of the energy with the divergence measured at
+    every vertex (boundary dual cells closed along the boundary): no flux through the
+    boundary (absolute / Neumann). Kernel: tangential harmonic fields, 2g + b − 1.
+  - ``"normal"``: boundary edge values are 0 (zero tangential component: the field meets the
+    boundary at a right angle), divergence measured at interior vertices only.
+  - ``"angle"``: fixed angle β_e per boundary edge (``beta``, radians, scalar or per
+    boundary edge in ``boundary_edges(mesh)`` order): the Whitney field at the edge midpoint
+    makes the angle β with the edge's outward normal, i.e. its line integral along
+    ``w = cos β t_e + sin β n_e`` vanishes (t_e unit edge, n_e outward unit normal in the
+    face plane). Imposed exactly (Lagrange multipliers), with the divergence measured at
+    interior vertices. β = 0 reproduces ``"normal"`` exactly; β = π/2 gives a zero
+    midpoint flux through every boundary edge (a pointwise tangential condition, a different
+    discretization from ``"tangential"``).
+  - ``"free"`` (neither flux nor circulation constrained): **not implemented**. With the
+    divergence dropped at boundary vertices the energy has a null space of dimension about
+    the number of boundary vertices (gradients of functions that are discrete-harmonic
+    inside), which is the defect of Fisher et al.'s free condition that the notes attribute
+    to Liu et al. 2013; we could not consult that paper's corrected formulation, so rather
+    than guess we raise ``NotImplementedError``.
+
+Factorization reuse (§4.5). :class:`Design` factors its system once (sparse LU). Changing
+constraints afterwards (:meth:`Design.resolve`) is a rank-k update
+``K + U C Uᵀ`` solved by the Sherman–Morrison–Woodbury identity with k + 1 back-substitutions
+against the stored factor and a dense k × k capacitance solve; new constraint *values* with
+unchanged rows cost a single back-substitution. This replaces the incremental Cholesky
+update of Fisher et al. (equivalent algebra, no factor modification).
+
+Null spaces: on a surface whose chosen boundary condition admits harmonic fields (genus > 0,
+or several boundary loops with ``"tangential"``/``"normal"``), M is singular; the design is
+unique iff the constraints see every harmonic field (Z H has full column rank). This is
+checked and :class:`~refimpl.edge.SingularDesignError` raised otherwise — no regularization.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sps
+from scipy.sparse.csgraph import dijkstra
+
+from .dec import d0, d1, diagonal, star0_diagonal, star1_diagonal
+from .errors import FormShapeError, SingularDesignError
+from .hodge import harmonic_basis, harmonic_dimension, sparse_factor
+from .laplacian import hodge_laplacian_1
+from .whitney import whitney_basis
+
+__all__ = ["Constraints", "Design", "design", "edge_constraints", "vector_constraints",
+           "stroke_constraints", "face_path", "boundary_edges", "DESIGN_BOUNDARY"]
+
+DESIGN_BOUNDARY = ("tangential", "normal", "angle", "free")
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Linear constraint rows ``Z c ≈ values`` with weights (the Z, c_z, W of §4.1).
+
+    ``Z`` (k, nE) CSR, ``values`` (k,) (units of edge values: field × length), ``weights``
+    (k,) ≥ 0 (dimensionless relative to the energy, whose units are 1/area × value²)."""
+
+    Z: sps.csr_matrix
+    values: np.ndarray
+    weights: np.ndarray
+
+    def __post_init__(self):
+        k = self.Z.shape[0]
+        if self.values.shape != (k,) or self.weights.shape != (k,):
+            raise FormShapeError(f"constraints: Z has {k} rows but values {self.values.shape}, "
+                                 f"weights {self.weights.shape}")
+        if (self.weights < 0).any() or not np.isfinite(self.weights).all():
+            raise FormShapeError("constraint weights must be finite and >= 0")
+        if not np.isfinite(self.values).all():
+            raise FormShapeError("constraint values must be finite")
+
+    def __len__(self):
+        return self.Z.shape[0]
+
+    def __add__(self, other: "Constraints") -> "Constraints":
+        return Constraints(sps.vstack([self.Z, other.Z]).tocsr(),
+                           np.concatenate([self.values, other.values]),
+                           np.concatenate([self.weights, other.weights]))
+
+    @staticmethod
+    def empty(n_edges: int) -> "Constraints":
+        return Constraints(sps.csr_matrix((0, n_edges)), np.zeros(0), np.zeros(0))
+
+
+def _weights(w, k):
+    w = np.broadcast_to(np.asarray(w, dtype=np.float64), (k,)).copy()
+    return w
+
+
+def edge_constraints(mesh, edges, values, weight=1.0) -> Constraints:
+    """Eq. 20: ``c_e = value`` for the given edge indices (canonical orientation)."""
+    edges = np.asarray(edges, dtype=np.int64).ravel()
+    values = np.asarray(values, dtype=np.float64).ravel()
+    if edges.size and (edges.min() < 0 or edges.max() >= mesh.n_edges):
+        raise FormShapeError(f"edge index out of range [0, {mesh.n_edges})")
+    k = len(edges)
+    Z = sps.csr_matrix((np.ones(k), (np.arange(k), edges)), shape=(k, mesh.n_edges))
+    return Constraints(Z, np.broadcast_to(values, (k,)).copy(), _weights(weight, k))
+
+
+def vector_constraints(mesh, faces, vectors, weight=1.0) -> Constraints:
+    """Z1–Z3 of §4.3: for each face t and world vector u (projected onto the plane of t),
+    the three rows ``c_ij = u · p_ij`` of its edges (canonical orientation). Together they
+    ask for a curl-free, constant field equal to u in t (Whitney interpolation of these
+    values is exactly u)."""
+    faces = np.asarray(faces, dtype=np.int64).ravel()
+    U = np.asarray(vectors, dtype=np.float64).reshape(len(faces), 3)
+    n = np.asarray(mesh.face_normals)[faces]
+    U = U - np.einsum("fi,fi->f", U, n)[:, None] * n
+    fe = np.asarray(mesh.face_edges)[faces]
+    vals = np.einsum("fi,fki->fk", U, np.asarray(mesh.edge_vectors)[fe])
+    return edge_constraints(mesh, fe.ravel(), vals.ravel(), weight)
+
+
+def face_path(mesh, start_face: int, end_face: int) -> np.ndarray:
+    """Faces of a shortest path in the dual graph (centroid distances) from ``start_face`` to
+    ``end_face``: consecutive faces share an edge. A convenient way to draw a stroke."""
+    C = np.asarray(mesh.V)[np.asarray(mesh.F)].mean(axis=1)
+    ef = np.asarray(mesh.edge_faces)
+    inner = (ef >= 0).all(axis=1)
+    a, b = ef[inner, 0], ef[inner, 1]
+    w = np.linalg.norm(C[a] - C[b], axis=1)
+    G = sps.csr_matrix((np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                       shape=(mesh.n_faces,) * 2)
+    _, pred = dijkstra(G, indices=int(end_face), return_predecessors=True)
+    if pred[start_face] < 0 and start_face != end_face:
+        raise ValueError("the two faces are not connected")
+    # follow predecessors from start to end: the path length bounds the loop (not elements)
+    path = [int(start_face)]
+    while path[-1] != end_face:
+        path.append(int(pred[path[-1]]))
+    return np.array(path, dtype=np.int64)
+
+
+def stroke_constraints(mesh, faces, points=None, speed=1.0, weight=1.0) -> Constraints:
+    """Stroke constraints of §4.3 for a polyline on the surface through the points
+    ``points`` (n, 3) lying in ``faces`` (n,) (default: the face centroids), consecutive
+    faces equal or adjacent. Every edge the polyline crosses (shared by consecutive faces)
+    gets ``c_ij = t · p_ij``, t the stroke velocity (unit direction of the segment × speed)."""
+    faces = np.asarray(faces, dtype=np.int64).ravel()
+    if points is None:
+        points = np.asarray(mesh.V)[np.asarray(mesh.F)[faces]].mean(axis=1)
+    X = np.asarray(points, dtype=np.float64).reshape(len(faces), 3)
+    fa, fb = faces[:-1], faces[1:]
+    move = fa != fb
+    fa, fb, Xa, Xb = fa[move], fb[move], X[:-1][move], X[1:][move]
+    fe = np.asarray(mesh.face_edges)
+    shared = (fe[fa][:, :, None] == fe[fb][:, None, :]).any(axis=2)  # (k, 3) local of fa
+    if not shared.any(axis=1).all():
+        bad = np.flatnonzero(~shared.any(axis=1))
+        raise FormShapeError(f"stroke: consecutive faces {fa[bad[0]]}, {fb[bad[0]]} are not "
+                             "adjacent")
+    e = fe[fa][shared]
+    t = Xb - Xa
+    t = speed * t / np.linalg.norm(t, axis=1, keepdims=True)
+    vals = np.einsum("ki,ki->k", t, np.asarray(mesh.edge_vectors)[e])
+    return edge_constraints(mesh, e, vals, weight)
+
+
+def boundary_edges(mesh) -> np.ndarray:
+    """Indices of the boundary edges (ascending): the order of per-edge ``beta``."""
+    return np.flatnonzero(np.asarray(mesh.is_boundary_edge))
+
+
+def _angle_rows(mesh, beta) -> sps.csr_matrix:
+    """Rows ``w_e · u(mid_e) |e| = 0`` of the fixed-angle condition (one per boundary edge)."""
+    be = boundary_edges(mesh)
+    beta = np.broadcast_to(np.asarray(beta, dtype=np.float64), be.shape)
+    ef = np.asarray(mesh.edge_faces)[be]
+    t = np.where(ef[:, 0] >= 0, ef[:, 0], ef[:, 1])
+    fe = np.asarray(mesh.face_edges)[t]
+    k = np.argmax(fe == be[:, None], axis=1)
+    B = np.full((len(be), 3), 0.5)
+    B[np.arange(len(be)), k] = 0.0
+    W = whitney_basis(mesh, t, B)  # (nb, 3 edges, 3 coords), canonical orientation
+    ev = np.asarray(mesh.edge_vectors)[be]
+    le = np.linalg.norm(ev, axis=1)
+    te = ev / le[:, None]
+    n = np.asarray(mesh.face_normals)[t]
+    nout = np.cross(te, n)  # in-plane normal; flip to point away from the face
+    centroid = np.asarray(mesh.V)[np.asarray(mesh.F)[t]].mean(axis=1)
+    mid = 0.5 * (np.asarray(mesh.V)[mesh.edges[be, 0]] + np.asarray(mesh.V)[mesh.edges[be, 1]])
+    nout *= np.sign(np.einsum("ki,ki->k", nout, mid - centroid))[:, None]
+    w = np.cos(beta)[:, None] * te + np.sin(beta)[:, None] * nout
+    vals = np.einsum("kei,ki->ke", W, w) * le[:, None]
+    rows = np.repeat(np.arange(len(be)), 3)
+    return sps.csr_matrix((vals.ravel(), (rows, fe.ravel())), shape=(len(be), mesh.n_edges))
+
+
+def _zero_mean(values, comp, weights, applies):
+    """values − (Σ w v / Σ w) per component where ``applies[comp]``; returns (new, means)."""
+    n = len(applies)
+    tot = np.bincount(comp, weights=weights * values, minlength=n)
+    wt = np.bincount(comp, weights=weights, minlength=n)
+    mean = np.where(applies, tot / np.where(wt != 0, wt, 1.0), 0.0)
+    return mean, mean[comp]
+
+
+@dataclass
+class Design:
+    """A factored design problem; ``c`` (nE,) is the current field (edge line integrals).
+
+    Attributes ``s_hat`` (nV,), ``r_hat`` (nF,) are the corrected sources/vortices (§4.2);
+    ``s_mean``, ``r_mean`` the per-component means removed. ``factor_seconds`` is the time
+    of the one sparse LU factorization."""
+
+    mesh: object
+    boundary: str
+    kind: str
+    c: np.ndarray
+    s_hat: np.ndarray
+    r_hat: np.ndarray
+    s_mean: np.ndarray
+    r_mean: np.ndarray
+    constraints: Constraints
+    factor_seconds: float
+    _solve: object = field(repr=False)
+    _rhs0: np.ndarray = field(repr=False)
+    _n: int = field(repr=False)
+    _free: np.ndarray = field(repr=False)
+    _H: np.ndarray | None = field(repr=False, default=None)
+
+    def _lift(self, x):
+        c = np.zeros(self.mesh.n_edges)
+        c[self._free] = x[: self._free.sum()]
+        return c
+
+    def resolve(self, add: Constraints | None = None, remove: Constraints | None = None
+                ) -> np.ndarray:
+        """Field for the factored constraints plus ``add`` minus ``remove`` (rows of the
+        initial set, passed again), by the Woodbury identity on the stored factor
+        (k + 1 back-substitutions for k changed rows). Does not modify the Design."""
+        nE = self.mesh.n_edges
+        parts = [p for p in (add, remove) if p is not None and len(p)]
+        if not parts:
+            return self._lift(self._solve(self._rhs0))
+        Zs = sps.vstack([p.Z for p in parts]).tocsr()
+        w = np.concatenate([add.weights if add is not None else np.zeros(0),
+                            -remove.weights if remove is not None else np.zeros(0)])
+        vals = np.concatenate([p.values for p in parts])
+        if Zs.shape[1] != nE:
+            raise FormShapeError(f"constraints have {Zs.shape[1]} columns, mesh has {nE} edges")
+        if self._H is not None and add is not None:
+            _check_coverage(self.constraints + add, self._H)
+        Zf = Zs[:, self._free].T.toarray()  # (nfree, k)
+        U = np.vstack([Zf, np.zeros((self._n - Zf.shape[0], Zs.shape[0]))])
+        b = self._rhs0 + U @ (w * vals)
+        y = self._solve(b)
+        AU = self._solve(U)
+        if AU.ndim == 1:
+            AU = AU[:, None]
+        # Woodbury with C = diag(w), written without C⁻¹ (a weight may be 0):
+        # (K + U C Uᵀ)⁻¹ b = y − AU (I + C Uᵀ AU)⁻¹ C Uᵀ y,  y = K⁻¹ b, AU = K⁻¹ U
+        S = np.eye(len(w)) + w[:, None] * (U.T @ AU)
+        try:
+            x = y - AU @ np.linalg.solve(S, w * (U.T @ y))
+        except np.linalg.LinAlgError:
+            raise SingularDesignError("the updated design system is singular (the removed "
+                                      "constraints were needed)") from None
+        return self._lift(x)
+
+
+def _check_coverage(cons: Constraints, H: np.ndarray, remove: Constraints | None = None):
+    if H.shape[1] == 0:
+        return
+    Z = cons.Z[cons.weights > 0]
+    ZH = Z @ H if Z.shape[0] else np.zeros((0, H.shape[1]))
+    rank = np.linalg.matrix_rank(ZH, tol=1e-10 * max(np.abs(ZH).max(initial=0), 1e-300)) \
+        if ZH.size else 0
+    if rank < H.shape[1]:
+        raise SingularDesignError(
+            f"the field is not unique: the boundary condition admits {H.shape[1]} harmonic "
+            f"fields and the constraints (weight > 0) see only {rank} of them; add edge, "
+            "vector or stroke constraints (e.g. a stroke around each handle)")
+
+
+def design(mesh, s=None, r=None, constraints: Constraints | None = None,
+           boundary: str = "tangential", beta=None, kind: str = "circumcentric") -> Design:
+    """Solve the Fisher et al. 2007 design problem (notes Part II §4, normal equations of
+    §4.1) and keep the factorization for re-solves. See the module docstring for ``s``,
+    ``r``, constraints and ``boundary``/``beta``.
+
+    Returns a :class:`Design`; ``Design.c`` is the designed 1-form (nE,) in canonical edge
+    orientation (line integrals, units of ``s``·area/length); interpolate it with
+    :func:`refimpl.edge.whitney`.
+    """
+    import time
+
+    if boundary not in DESIGN_BOUNDARY:
+        raise ValueError(f"unknown boundary condition {boundary!r}; valid: {DESIGN_BOUNDARY}")
+    if boundary == "free":
+        raise NotImplementedError(
+            "the free boundary condition is not implemented (see refimpl.edge.design's "
+            "docstring: its null space needs the Liu et al. 2013 correction, which we could "
+            "not consult)")
+    if boundary == "angle" and beta is None:
+        raise ValueError("boundary='angle' needs beta (radians, scalar or per boundary edge)")
+    nV, nE, nF = mesh.n_vertices, mesh.n_edges, mesh.n_faces
+    s = np.zeros(nV) if s is None else np.asarray(s, dtype=np.float64)
+    r = np.zeros(nF) if r is None else np.asarray(r, dtype=np.float64)
+    if s.shape != (nV,) or r.shape != (nF,) or not (np.isfinite(s).all() and np.isfinite(r).all()):
+        raise FormShapeError(f"s must be finite ({nV},) and r finite ({nF},)")
+    cons = Constraints.empty(nE) if constraints is None else constraints
+    if cons.Z.shape[1] != nE:
+        raise FormShapeError(f"constraints have {cons.Z.shape[1]} columns, mesh has {nE} edges")
+    has_boundary = np.asarray(mesh.is_boundary_edge).any()
+    bc = boundary if has_boundary else "tangential"
+    bv = np.asarray(mesh.is_boundary_vertex)
+    comp_v, comp_f = np.asarray(mesh.vertex_components), np.asarray(mesh.face_components)
+    comp_b = np.asarray(mesh.component_boundary_loops) > 0
+    # §4.2 zero-mean corrections, where the divergence theorem constrains the data
+    s0 = star0_diagonal(mesh, kind)
+    div_at = np.ones(nV, bool) if bc == "tangential" else ~bv
+    s_in = np.where(div_at, s, 0.0)
+    s_mean, shift = _zero_mean(s_in, comp_v, np.where(div_at, s0, 0.0),
+                               np.ones(len(comp_b), bool) if bc == "tangential" else ~comp_b)
+    s_hat = np.where(div_at, s_in - shift, 0.0)
+    area = np.asarray(mesh.face_areas)
+    r_applies = ~comp_b if bc == "tangential" else np.ones(len(comp_b), bool)
+    if bc == "angle":
+        r_applies = ~comp_b
+    tot = np.bincount(comp_f, weights=r, minlength=len(comp_b))
+    A = np.bincount(comp_f, weights=area, minlength=len(comp_b))
+    r_mean = np.where(r_applies, tot / A, 0.0)
+    r_hat = r - r_mean[comp_f] * area
+    # system
+    lap_bc = "tangential" if bc == "tangential" else ("normal" if bc == "normal" else "free")
+    M = hodge_laplacian_1(mesh, kind, lap_bc)
+    s1 = star1_diagonal(mesh, kind)
+    rhs = d1(mesh).T @ (r_hat / area) + s1 * (d0(mesh) @ s_hat)
+    free = np.ones(nE, bool)
+    if bc == "normal":
+        free = ~np.asarray(mesh.is_boundary_edge)
+    Zw = cons.Z.T @ diagonal(cons.weights)
+    A_full = (M + (Zw @ cons.Z)).tocsr()
+    b_full = rhs + Zw @ cons.values
+    H = None
+    if bc in ("tangential", "normal") and harmonic_dimension(mesh, bc) > 0:
+        H = harmonic_basis(mesh, bc, kind=kind, orthonormal=False)
+        _check_coverage(cons, H)
+    K = A_full[free][:, free]
+    b = b_full[free]
+    if bc == "angle":
+        Bc = _angle_rows(mesh, beta)
+        K = sps.bmat([[K, Bc.T], [Bc, None]]).tocsr()
+        b = np.concatenate([b, np.zeros(Bc.shape[0])])
+    t0 = time.perf_counter()
+    try:
+        lu = sparse_factor(K, symmetric=(bc != "angle"))
+    except RuntimeError as exc:  # exactly singular
+        raise SingularDesignError(f"design system is singular: {exc}") from None
+    t1 = time.perf_counter()
+    x = lu.solve(b)
+    res = np.abs(K @ x - b).max()
+    if not np.isfinite(x).all() or res > 1e-8 * max(np.abs(b).max(), 1e-300) + 1e-300:
+        raise SingularDesignError(f"design system is numerically singular (residual {res:.2e})")
+    out = Design(mesh, bc, kind, np.zeros(nE), s_hat, r_hat, s_mean, r_mean, cons, t1 - t0,
+                 lu.solve, b, K.shape[0], free, H)
+    out.c = out._lift(x)
+    return out
