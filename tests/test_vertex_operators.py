@@ -179,7 +179,7 @@ def _cluster_errors(m, n, lmax):
 def test_sphere_spectrum_converges_at_rate_two(n):
     """λ → l(l+1) − n², l ≥ n, multiplicity 2l+1 (DESIGN.md); fitted over 4 icosphere levels."""
     levels = (1, 2, 3, 4)
-    lmax = n + 2
+    lmax = n + 1  # two clusters (the full table with three is in the chapter)
     h, E, lam0 = [], [], []
     for L in levels:
         m = families.icosphere(L)

@@ -7,6 +7,7 @@ See ``chapters/03_vertex_based.py`` for the derivation and conventions.
 
 from .connection import (corner_edge_angles, edge_transport, face_curvature,  # noqa: F401
                          half_edge_transport, rescale_factors, wrap_angle)
+from .design import connection_adjustment, design, stroke_alignment_error  # noqa: F401
 from .frames import vertex_to_world, world_to_vertex  # noqa: F401
 from .index import index_numerators, singularity_index  # noqa: F401
 from .operators import (connection_laplacian, element_integrals, mass_matrix,  # noqa: F401
@@ -16,5 +17,5 @@ __all__ = [
     "rescale_factors", "corner_edge_angles", "half_edge_transport", "edge_transport",
     "face_curvature", "wrap_angle", "mass_matrix", "connection_laplacian", "smoothest_field",
     "element_integrals", "vertex_to_world", "world_to_vertex", "singularity_index",
-    "index_numerators",
+    "index_numerators", "design", "connection_adjustment", "stroke_alignment_error",
 ]

@@ -70,9 +70,11 @@ def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
     return out
 
 
-def _assemble(mesh, n: int, Y: np.ndarray) -> sps.csr_matrix:
+def _assemble(mesh, n: int, Y: np.ndarray, edge_phase=None) -> sps.csr_matrix:
     """Hermitian CSR from element data Y (nF, 2, 3): diagonal per corner, and the entry of the
-    counter-clockwise half-edge (corner k+1 -> k+2) per local edge k."""
+    counter-clockwise half-edge (corner k+1 -> k+2) per local edge k. ``edge_phase`` (nE,)
+    overrides the bundle transport ``n ρ_e`` (canonical orientation), e.g. for an adjusted
+    connection in design."""
     F = np.asarray(mesh.F)
     edges = np.asarray(mesh.edges)
     fe = np.asarray(mesh.face_edges).ravel()
@@ -83,7 +85,9 @@ def _assemble(mesh, n: int, Y: np.ndarray) -> sps.csr_matrix:
     off = np.where(sg > 0, off, off.conj())
     acc = np.bincount(fe, weights=off.real, minlength=nE) + 1j * np.bincount(
         fe, weights=off.imag, minlength=nE)
-    upper_vals = np.exp(-1j * n * edge_transport(mesh)) * acc
+    if edge_phase is None:
+        edge_phase = n * edge_transport(mesh)
+    upper_vals = np.exp(-1j * edge_phase) * acc
     diag = np.bincount(F.ravel(), weights=Y[:, 0, :].real.ravel(), minlength=nV)
     indptr = np.zeros(nV + 1, dtype=np.int64)
     np.cumsum(np.bincount(edges[:, 0], minlength=nV), out=indptr[1:])
