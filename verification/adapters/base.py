@@ -33,6 +33,23 @@ Canonical operators (name -> return value)
         total genus ``Σ_c (2 − χ_c − b_c)/2`` over connected components, number of boundary
         loops (cycles of edges with one incident face), number of vertex-connected components.
 
+Face-based operators (notes Part I; edge functions are indexed by the *canonical edges*: the
+sorted pairs ``(i, j)``, ``i < j``, of the face edges, in lexicographic order; face fields use
+the flattened layout in which row ``3 f + c`` is component ``c`` of face ``f``)
+    ``face_gradient``
+        (3nF, nV) ``csr_matrix``: gradient of the hat (P1) interpolant, constant per face,
+        ``∇φ_i = n × e_jk / 2|t|``. Units 1/length. (``igl.grad`` stacks coordinate blocks,
+        row ``c nF + f``; its adapter permutes.)
+    ``cr_gradient``
+        (3nF, nE) ``csr_matrix``: gradient of the Crouzeix–Raviart (edge-midpoint) basis,
+        ``∇ψ_jk = −2 ∇φ_i``. Units 1/length.
+    ``cr_laplacian``
+        (nE, nE) ``csr_matrix``, **positive** semi-definite Crouzeix–Raviart stiffness
+        ``∫ ∇ψ_a · ∇ψ_b`` (notes Part I Eq. 10; off-diagonal −2 cot θ). Dimensionless.
+    ``cr_mass_matrix``
+        (nE, nE) ``csr_matrix``, Crouzeix–Raviart mass ``∫ ψ_a ψ_b``: diagonal, one third of the
+        incident face areas. Units of area.
+
 An adapter declares what it provides in ``provides`` (a set of canonical names, mass kinds
 spelled ``mass_matrix[KIND]``). Checks ask ``supports(name)`` first and emit a *skipped*
 result with the adapter's reason when the operator is missing.
@@ -60,6 +77,9 @@ INTEGER_OPERATORS: tuple[str, ...] = (
     "n_components",
 )
 OPERATORS: tuple[str, ...] = MATRIX_OPERATORS + VECTOR_OPERATORS + INTEGER_OPERATORS
+# Face-based operators (notes Part I), see the module docstring for layouts.
+FACE_OPERATORS: tuple[str, ...] = ("face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix")
+OPERATORS = OPERATORS + FACE_OPERATORS
 
 
 def mass_key(kind: str) -> str:
@@ -119,6 +139,18 @@ class Implementation:
     def n_components(self, V: np.ndarray, F: np.ndarray) -> int:
         raise UnsupportedOperator(self.name, "n_components")
 
+    def face_gradient(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "face_gradient")
+
+    def cr_gradient(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "cr_gradient")
+
+    def cr_laplacian(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "cr_laplacian")
+
+    def cr_mass_matrix(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "cr_mass_matrix")
+
     # -- uniform, validated access used by the checks ----------------------------------------
     def evaluate(self, operator: str, V: np.ndarray, F: np.ndarray):
         """Evaluate a canonical operator and validate its type and shape.
@@ -148,6 +180,8 @@ class Implementation:
                     f"{self.name}.{operator} returned {type(out).__name__}, expected int"
                 )
             return int(out)
+        if operator in FACE_OPERATORS:
+            return _face_output(getattr(self, operator)(V, F), V, F, self.name, operator)
         raise ValueError(f"unknown operator {operator!r}; expected one of {OPERATORS}")
 
 
@@ -159,6 +193,27 @@ def _as_square_csr(A, n: int, impl: str, operator: str) -> sp.csr_matrix:
     # Any sparse layout (CSC, COO) is a legitimate library choice and is converted; a
     # non-float64 dtype is rejected because float32 cannot meet 1e-12 parity and silently
     # upcasting would hide where the precision went.
+    if A.dtype != np.float64:
+        raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
+    return sp.csr_matrix(A)
+
+
+def canonical_edges(F: np.ndarray) -> np.ndarray:
+    """(nE, 2) canonical edges of ``F``: sorted pairs ``i < j``, lexicographic order."""
+    F = np.asarray(F, dtype=np.int64)
+    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
+    return np.unique(pairs, axis=0)
+
+
+def _face_output(A, V: np.ndarray, F: np.ndarray, impl: str, operator: str) -> sp.csr_matrix:
+    nV, nF = V.shape[0], F.shape[0]
+    nE = len(canonical_edges(F))
+    shape = {"face_gradient": (3 * nF, nV), "cr_gradient": (3 * nF, nE),
+             "cr_laplacian": (nE, nE), "cr_mass_matrix": (nE, nE)}[operator]
+    if not sp.issparse(A):
+        raise AdapterOutputError(f"{impl}.{operator} returned {type(A).__name__}, not scipy.sparse")
+    if A.shape != shape:
+        raise AdapterOutputError(f"{impl}.{operator} has shape {A.shape}, expected {shape}")
     if A.dtype != np.float64:
         raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
     return sp.csr_matrix(A)

@@ -13,6 +13,12 @@ Mappings to the canonical conventions (see :mod:`verification.adapters.base`):
 - ``igl.euler_characteristic(F)`` takes ``|V| = max(F) + 1``, so it counts unreferenced
   vertices (stanford-bunny as stored gives 1110, not −3). The suite always passes meshes with
   every vertex referenced, so the value is used as is and the caveat is only documented.
+- ``igl.grad`` (3nF × nV) stacks coordinate blocks (row ``c·nF + f``); rows are permuted to the
+  canonical ``3f + c``.
+- ``igl.crouzeix_raviart_cotmatrix`` / ``crouzeix_raviart_massmatrix`` take libigl's own unique
+  edges (``igl.unique_edge_map``); rows/columns are permuted to the canonical edge order. Unlike
+  ``igl.cotmatrix``, libigl's CR cotmatrix is already **positive** semi-definite (2.6.3), so it
+  is *not* negated. libigl has no CR gradient (``cr_gradient`` unsupported).
 - genus is not a libigl function; it is assembled from libigl's own pieces
   (``euler_characteristic``, ``boundary_loop_all``, ``vertex_components``) as
   ``(2c − χ − b)/2``, which equals the sum of per-component genera because χ, b and c add
@@ -51,9 +57,13 @@ class LibiglAdapter(Implementation):
                 "n_boundary_loops",
                 "n_components",
                 *(mass_key(k) for k in self._mass_types),
+                "face_gradient",
+                "cr_laplacian",
+                "cr_mass_matrix",
             }
         )
         self.unsupported_reasons = {
+            "cr_gradient": "libigl has no Crouzeix-Raviart gradient operator",
             mass_key("voronoi"): (
                 "libigl has no signed circumcentric mass; its MASSMATRIX_TYPE_VORONOI is "
                 "Meyer's mixed area and is checked as kind 'mixed'"
@@ -112,3 +122,33 @@ class LibiglAdapter(Implementation):
             # records this as a failure with the message.
             raise ValueError(f"2c - chi - b = {twice} is odd: not an orientable manifold")
         return twice // 2
+
+    # -- face-based operators -----------------------------------------------------------------
+    def face_gradient(self, V, F) -> sp.csr_matrix:
+        V, F = self._args(V, F)
+        nF = F.shape[0]
+        G = sp.csr_matrix(self._igl.grad(V, F))
+        rows = (np.arange(3 * nF) % 3) * nF + np.arange(3 * nF) // 3
+        return G[rows]
+
+    def _cr(self, V, F, fn) -> sp.csr_matrix:
+        from .base import canonical_edges
+
+        V, F = self._args(V, F)
+        _, uE, EMAP = self._igl.unique_edge_map(F)[:3]
+        M = sp.csr_matrix(fn(V, F, uE, EMAP))
+        ours = canonical_edges(F)
+        n = int(V.shape[0])
+        s = np.sort(np.asarray(uE), axis=1)
+        key, ok = s[:, 0] * n + s[:, 1], ours[:, 0] * n + ours[:, 1]
+        perm = np.searchsorted(ok, key)
+        if len(ok) != len(key) or not np.array_equal(ok[np.minimum(perm, len(ok) - 1)], key):
+            raise ValueError("libigl's unique edges differ from the canonical edges of F")
+        P = sp.csr_matrix((np.ones(len(perm)), (perm, np.arange(len(perm)))), shape=(len(ok),) * 2)
+        return (P @ M @ P.T).tocsr()
+
+    def cr_laplacian(self, V, F) -> sp.csr_matrix:
+        return self._cr(V, F, self._igl.crouzeix_raviart_cotmatrix)
+
+    def cr_mass_matrix(self, V, F) -> sp.csr_matrix:
+        return self._cr(V, F, self._igl.crouzeix_raviart_massmatrix)

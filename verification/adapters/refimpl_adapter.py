@@ -40,6 +40,9 @@ class RefimplAdapter(Implementation):
                 provides.add(mass_key(kind))
             else:
                 self.unsupported_reasons[mass_key(kind)] = why
+        face = getattr(refimpl, "face", None)
+        if face is not None:
+            provides.update({"face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix"})
         self.provides = frozenset(provides)
 
     def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
@@ -91,3 +94,16 @@ class RefimplAdapter(Implementation):
 
     def n_components(self, V, F) -> int:
         return self.mesh(V, F).n_components
+
+    # -- face-based operators (refimpl.face, notes Part I) ------------------------------------
+    def face_gradient(self, V, F) -> sp.csr_matrix:
+        return self._refimpl.face.gradient_operator(self.mesh(V, F))
+
+    def cr_gradient(self, V, F) -> sp.csr_matrix:
+        return self._refimpl.face.cr_gradient_operator(self.mesh(V, F))
+
+    def cr_laplacian(self, V, F) -> sp.csr_matrix:
+        return self._refimpl.face.cr_laplacian(self.mesh(V, F))
+
+    def cr_mass_matrix(self, V, F) -> sp.csr_matrix:
+        return self._refimpl.face.cr_mass_matrix(self.mesh(V, F))

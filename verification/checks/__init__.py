@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 
-from . import convergence, identities, parity, topology
+from . import convergence, face, identities, parity, topology
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -17,9 +17,10 @@ ALL_CHECKS: list[Check] = [
     *identities.CHECKS,
     *parity.CHECKS,
     *convergence.CHECKS,
+    *face.CHECKS,
 ]
 
-PARITY_IDS = frozenset(c.id for c in parity.CHECKS)
+PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS])
 
 
 def select(patterns: list[str] | None) -> list[Check]:
