@@ -18,3 +18,4 @@ except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not 
     pass
 
 from . import face  # noqa: E402,F401  (face-based fields, notes Part I; chapter 01)
+from . import vertex  # noqa: E402,F401  (vertex-based fields, notes Part III; chapter 03)
