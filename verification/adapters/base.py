@@ -80,6 +80,21 @@ OPERATORS: tuple[str, ...] = MATRIX_OPERATORS + VECTOR_OPERATORS + INTEGER_OPERA
 # Face-based operators (notes Part I), see the module docstring for layouts.
 FACE_OPERATORS: tuple[str, ...] = ("face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix")
 OPERATORS = OPERATORS + FACE_OPERATORS
+# Vertex-based operators (notes Part III), parametrized by the symmetry order n (power bundle):
+# ``vertex_connection_laplacian[n=N]`` / ``vertex_mass_matrix[n=N]`` / ``vertex_lumped_mass[n=N]``
+# are (nV, nV) complex128 Hermitian sparse matrices in the implementation's own vertex frames
+# (energy u^H A u = ∫|∇u|², u^H M u = ∫|u|²; lumped = a real diagonal mass);
+# ``vertex_face_curvature`` is (nF,) float64, the curvature of the discrete vector-field
+# connection per face in radians; ``vertex_smoothest_indices[n=N]`` is (nF,) int64, n times the
+# index per face of the implementation's smoothest n-direction field (measured with its own
+# connection). Methods: ``vertex_operator(V, F, name, n)`` (n = None for the curvature).
+VERTEX_SYMMETRIES: tuple[int, ...] = (1, 2, 4)
+VERTEX_OPERATORS: tuple[str, ...] = tuple(
+    f"vertex_{op}[n={n}]"
+    for op in ("connection_laplacian", "mass_matrix", "lumped_mass", "smoothest_indices")
+    for n in VERTEX_SYMMETRIES
+) + ("vertex_face_curvature",)
+OPERATORS = OPERATORS + VERTEX_OPERATORS
 
 
 def mass_key(kind: str) -> str:
@@ -151,6 +166,9 @@ class Implementation:
     def cr_mass_matrix(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
         raise UnsupportedOperator(self.name, "cr_mass_matrix")
 
+    def vertex_operator(self, V: np.ndarray, F: np.ndarray, name: str, n: int | None):
+        raise UnsupportedOperator(self.name, name if n is None else f"vertex_{name}[n={n}]")
+
     # -- uniform, validated access used by the checks ----------------------------------------
     def evaluate(self, operator: str, V: np.ndarray, F: np.ndarray):
         """Evaluate a canonical operator and validate its type and shape.
@@ -182,6 +200,8 @@ class Implementation:
             return int(out)
         if operator in FACE_OPERATORS:
             return _face_output(getattr(self, operator)(V, F), V, F, self.name, operator)
+        if operator in VERTEX_OPERATORS:
+            return _vertex_output(self, operator, V, F)
         raise ValueError(f"unknown operator {operator!r}; expected one of {OPERATORS}")
 
 
@@ -217,3 +237,24 @@ def _face_output(A, V: np.ndarray, F: np.ndarray, impl: str, operator: str) -> s
     if A.dtype != np.float64:
         raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
     return sp.csr_matrix(A)
+
+
+def _vertex_output(impl: "Implementation", operator: str, V: np.ndarray, F: np.ndarray):
+    nV, nF = V.shape[0], F.shape[0]
+    if operator == "vertex_face_curvature":
+        out = np.asarray(impl.vertex_operator(V, F, operator, None), dtype=np.float64)
+        if out.shape != (nF,):
+            raise AdapterOutputError(f"{impl.name}.{operator} has shape {out.shape}, expected ({nF},)")
+        return out
+    name, n = operator[len("vertex_"):-1].split("[n=")
+    out = impl.vertex_operator(V, F, name, int(n))
+    if name == "smoothest_indices":
+        out = np.asarray(out)
+        if out.shape != (nF,) or not np.issubdtype(out.dtype, np.integer):
+            raise AdapterOutputError(f"{impl.name}.{operator} must be ({nF},) integers")
+        return out.astype(np.int64)
+    if not sp.issparse(out) or out.shape != (nV, nV):
+        raise AdapterOutputError(f"{impl.name}.{operator} must be a ({nV}, {nV}) scipy.sparse matrix")
+    if out.dtype != np.complex128:
+        raise AdapterOutputError(f"{impl.name}.{operator} has dtype {out.dtype}, expected complex128")
+    return sp.csr_matrix(out)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .base import INTEGER_OPERATORS, MASS_KINDS, Implementation, mass_key
+from .base import INTEGER_OPERATORS, MASS_KINDS, VERTEX_OPERATORS, Implementation, mass_key
 
 
 class RefimplAdapter(Implementation):
@@ -43,6 +43,8 @@ class RefimplAdapter(Implementation):
         face = getattr(refimpl, "face", None)
         if face is not None:
             provides.update({"face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix"})
+        if getattr(refimpl, "vertex", None) is not None:
+            provides.update(VERTEX_OPERATORS)
         self.provides = frozenset(provides)
 
     def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
@@ -107,3 +109,19 @@ class RefimplAdapter(Implementation):
 
     def cr_mass_matrix(self, V, F) -> sp.csr_matrix:
         return self._refimpl.face.cr_mass_matrix(self.mesh(V, F))
+
+    # -- vertex-based operators (refimpl.vertex, notes Part III) ------------------------------
+    def vertex_operator(self, V, F, name: str, n):
+        vx = self._refimpl.vertex
+        m = self.mesh(V, F)
+        if name == "vertex_face_curvature":
+            return vx.face_curvature(m)
+        if name == "connection_laplacian":
+            return vx.connection_laplacian(m, n)
+        if name == "mass_matrix":
+            return vx.mass_matrix(m, n)
+        if name == "lumped_mass":
+            return vx.mass_matrix(m, n, lumped=True)
+        if name == "smoothest_indices":
+            return vx.index_numerators(m, vx.smoothest_field(m, n)[0], n)
+        return super().vertex_operator(V, F, name, n)

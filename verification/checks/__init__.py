@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 
-from . import convergence, face, identities, parity, topology
+from . import convergence, face, identities, parity, topology, vertex
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -18,6 +18,7 @@ ALL_CHECKS: list[Check] = [
     *parity.CHECKS,
     *convergence.CHECKS,
     *face.CHECKS,
+    *vertex.CHECKS,
 ]
 
 PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS])
