@@ -69,6 +69,13 @@ def _libigl() -> Implementation:
     return LibiglAdapter()
 
 
+@register("gpytoolbox")
+def _gpytoolbox() -> Implementation:
+    from .gpytoolbox_adapter import GpytoolboxAdapter
+
+    return GpytoolboxAdapter()
+
+
 __all__ = [
     "INTEGER_OPERATORS",
     "MASS_KINDS",

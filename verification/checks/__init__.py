@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 
-from . import convergence, face, identities, parity, topology, vertex
+from . import convergence, edge, face, identities, parity, topology, vertex
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -18,10 +18,11 @@ ALL_CHECKS: list[Check] = [
     *parity.CHECKS,
     *convergence.CHECKS,
     *face.CHECKS,
+    *edge.CHECKS,
     *vertex.CHECKS,
 ]
 
-PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS])
+PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS, *edge.PARITY_CHECKS])
 
 
 def select(patterns: list[str] | None) -> list[Check]:
