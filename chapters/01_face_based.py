@@ -232,3 +232,385 @@ result = emit.publish(
 )
 print(("wrote " if result.written else "checked ") + str(result.path),
       "" if result.written else f"(up to date: {result.up_to_date})")
+
+# %% [markdown]
+# The kernels at work, against hand values and libigl. On the right isosceles
+# triangle (legs 1) the three CR gradients are `(2, 2, 0)`, `(−2, 0, 0)`,
+# `(0, −2, 0)` (edges opposite corners 0, 1, 2), the mass is `I/6` and the
+# stiffness has `−2 cot 45° = −2` between the two legs' neighbours. libigl's
+# `crouzeix_raviart_cotmatrix` numbers edges its own way (`igl.unique_edge_map`);
+# after mapping its edges to our canonical ones it agrees to round-off — and,
+# unlike `igl.cotmatrix`, it is already positive semi-definite, so it is *not*
+# negated. `igl.grad` stacks the x, y, z blocks (row `c·nF + f`); we use row
+# `3f + c`, the layout of `u.ravel()` for an `(nF, 3)` field.
+
+# %%
+if DEMO:
+    import igl
+    import scipy.sparse as sps
+
+    P_tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
+    from refimpl._generated import cr as cr_kernels
+
+    print("grad psi:\n", cr_kernels.cr_gradients(P_tri)[0])
+    print("CR stiffness:\n", cr_kernels.cr_stiffness(P_tri)[0])
+
+    def igl_edge_map(m, uE):
+        s_ = np.sort(uE, axis=1)
+        key = s_[:, 0] * m.n_vertices + s_[:, 1]
+        perm = np.searchsorted(m.edges[:, 0] * m.n_vertices + m.edges[:, 1], key)
+        return sps.csr_matrix((np.ones(len(perm)), (perm, np.arange(len(perm)))), shape=(m.n_edges,) * 2)
+
+    rows_par = []
+    for name in ("decimated-knight.off", "kitten.obj", "eight.off", "camelhead.off"):
+        m = TriMesh.from_file(MESHES / name)
+        V_, F_ = np.array(m.V), np.array(m.F)
+        _, uE, EMAP = igl.unique_edge_map(F_)[:3]
+        Pm = igl_edge_map(m, uE)
+        Le, Me = face.cr_laplacian(m), face.cr_mass_matrix(m)
+        Li = Pm @ igl.crouzeix_raviart_cotmatrix(V_, F_, uE, EMAP) @ Pm.T
+        Mi = Pm @ igl.crouzeix_raviart_massmatrix(V_, F_, uE, EMAP) @ Pm.T
+        nF_ = m.n_faces
+        Gi = igl.grad(V_, F_).tocsr()[(np.arange(3 * nF_) % 3) * nF_ + np.arange(3 * nF_) // 3]
+        G = face.gradient_operator(m)
+        rows_par.append((name, abs(G - Gi).max() / abs(G).max(), abs(Le - Li).max() / abs(Le).max(),
+                         abs(Me - Mi).max() / abs(Me).max()))
+    print(f"{'mesh':22s} {'grad':>9s} {'CR lap':>9s} {'CR mass':>9s}   (max rel. difference to libigl)")
+    for r_ in rows_par:
+        print(f"{r_[0]:22s} {r_[1]:9.1e} {r_[2]:9.1e} {r_[3]:9.1e}")
+
+# %% [markdown]
+# **Averaging.** A vertex function `f` and the edge function `(f_i + f_j)/2`
+# are the *same* piecewise-linear function: on each face the two linear
+# interpolants agree at the three midpoints. So the averaging operator has
+# entries ½ (errata E1 — the notes print 1), and `G_cr A = G` holds exactly.
+#
+# **J and rotated gradients.** `J u = n × u` turns a face vector a quarter turn
+# counter-clockwise. Rotated gradients `J∇f` are the level-set-following
+# "stream" fields; for a conforming `f` they are tangent to the level lines.
+
+# %%
+if DEMO:
+    m = TriMesh.from_file(MESHES / "kitten.obj")
+    G, Gcr, A = face.gradient_operator(m), face.cr_gradient_operator(m), face.averaging_operator(m)
+    print("max|G_cr A - G| / max|G| =", abs(Gcr @ A - G).max() / abs(G).max())
+    print("max|grad phi + grad psi / 2| =", np.abs(face.hat_gradients(m) + 0.5 * face.cr_gradients(m)).max())
+
+# %% [markdown]
+# ## 3. Divergence, curl and the Laplacians (Eq. 8–12)
+#
+# A face field is discontinuous, so divergence and curl are measured as
+# *integrated* fluxes and circulations over small cells (Fig. 2 of the notes).
+#
+# *Per edge (Eq. 8).* For the edge `e_ij` with its two faces `t_ijk` (the one
+# that walks `i → j`) and `t_jil`, the divergence is the jump of the normal
+# component `⟨u, n × e_ij⟩` across the edge and the curl the jump of the
+# tangential component `⟨u, e_ij⟩` along it. Written with the CR basis these
+# are exactly the weak (Galerkin) operators: `div_e = −G_crᵀ M_F` and
+# `curl_e = G_crᵀ M_F J`, because `|t| ∇ψ = ∓ n × e_ij` on the two sides.
+#
+# *Per vertex (Eq. 9).* The same construction with the hat basis gives
+# `div_v = −Gᵀ M_F`, i.e. `−Σ_t |t|⟨u, ∇φ_i⟩ = −½ Σ_t ⟨u, n × e_jk⟩`. The notes
+# print the sum *without* the ½; with it, `−div_v ∘ G` is the cotan Laplacian
+# of Eq. 11 instead of twice it (errata E1b). We use the Galerkin version.
+#
+# *Laplacians (Eq. 10, 11).* Minus divergence of gradient, for each space:
+# `L_e = G_crᵀ M_F G_cr` (off-diagonal `−2 cot θ`, Eq. 10) and
+# `L = Gᵀ M_F G` (Eq. 11). Both positive semi-definite.
+#
+# *Eq. 12.* Since `G_cr A = G`, pre-multiplying by `Aᵀ` turns edge operators into
+# vertex operators: `Aᵀ L_e A = L`, `Aᵀ div_e = div_v`, `Aᵀ curl_e = curl_v` —
+# exactly as printed once `A = ½` and Eq. 9 carries its ½ (errata E6).
+#
+# *What is curl-free?* The notes state `∇ × ∇f = ∇·(J∇f) = 0` "for either"
+# kind of `f`. What holds is the mixed statement the Hodge decomposition needs:
+# a conforming gradient has a continuous tangential component across every
+# edge, so its **edge** curl vanishes, while a CR gradient has zero **vertex**
+# curl (and the rotated versions are divergence-free in the same pairing). The
+# edge curl of a CR gradient is not zero: two edges of one triangle couple with
+# `±2` (errata E7). The table is computed live, residuals relative to the
+# operator scale.
+
+# %%
+if DEMO:
+    def rel(X, scale):
+        return abs(X).max() / scale
+
+    print(f"{'mesh':14s} {'curl_e G':>9s} {'curl_v Gcr':>10s} {'div_v J Gcr':>11s} {'A^T Le A-L':>10s}"
+          f" {'A^T div_e-div_v':>15s} {'max|Gcr^T M J Gcr|':>19s}")
+    for name in ("kitten.obj", "eight.off", "fertility.off", "circle.obj"):
+        m = TriMesh.from_file(MESHES / name)
+        G, Gcr, J, A = (face.gradient_operator(m), face.cr_gradient_operator(m),
+                        face.rotation_operator(m), face.averaging_operator(m))
+        Mf = face.face_mass(m)
+        sc = abs(G).max() * abs(Gcr).max() * m.face_areas.max()
+        L, Le = refimpl.cotan_laplacian(m), face.cr_laplacian(m)
+        Dv, De = face.divergence_vertex(m), face.divergence_edge(m)
+        print(f"{name:14s} {rel(face.curl_edge(m) @ G, sc):9.1e} {rel(face.curl_vertex(m) @ Gcr, sc):10.1e}"
+              f" {rel(Dv @ J @ Gcr, sc):11.1e} {rel(A.T @ Le @ A - L, abs(L).max()):10.1e}"
+              f" {rel(A.T @ De - Dv, abs(Dv).max()):15.1e} {abs(Gcr.T @ Mf @ J @ Gcr).max():19.3f}")
+
+# %% [markdown]
+# On the closed meshes every mixed identity is at round-off; on the disk
+# (`circle.obj`) the edge curl of a conforming gradient keeps the one-sided
+# terms of the boundary edges, `−(f_j − f_i)`: these are the terms a boundary
+# condition has to remove (§4 below). The last column is the CR–CR pairing,
+# exactly 2 on every mesh.
+#
+# ## 4. Hodge–Helmholtz decomposition with mixed elements (Eq. 13, 14)
+#
+# *Why mixed.* With one scalar space for both potentials the counting cannot
+# work. Hats for both: `∇V` and `J∇V` are orthogonal on a closed mesh but only
+# `2(|V| − 1)` dimensional, so `2(|F| − |V| + 1) = |F| − 2 + 4g` directions are
+# left over — far more than the `2g` of the smooth theory. CR for both:
+# `2(|E| − 1) > 2|F|` directions that cannot be independent — the two spaces
+# *overlap* in `|F| − 2` dimensions and are not orthogonal (the ±2 above). The
+# mixed choice, hats for `f` and CR for `g`, gives `(|V| − 1) + (|E| − 1)`
+# orthogonal directions, and Euler's formula with `3|F| = 2|E|` leaves exactly
+# `2|F| − |V| − |E| + 2 = 2g`.
+
+# %%
+if DEMO:
+    m = families.torus(1.0, 0.4, 12, 6)
+    print(f"torus: |V|={m.n_vertices} |E|={m.n_edges} |F|={m.n_faces} g={m.genus}")
+    for b_ in ("conforming", "nonconforming", "mixed"):
+        r_ = face.unified_bases_leftover_dimension(m, b_)
+        print(f"  {b_:14s} rank {r_['rank']:4d}  leftover {r_['leftover']:4d}  overlap {r_['overlap']:4d}")
+    print("  2(|F|-|V|+1) =", 2 * (m.n_faces - m.n_vertices + 1), "  |F|-2 =", m.n_faces - 2)
+
+# %% [markdown]
+# *The solves.* The gradient part is the L2-closest conforming gradient:
+# minimizing `⟨⟨∇f − u, ∇f − u⟩⟩` gives the normal equations
+# `Gᵀ M_F G f = Gᵀ M_F u`, i.e. `L f = −div_v u` (Eq. 13). The rotated part is
+# the closest `J∇g` with `g` in CR; since `Jᵀ M_F J = M_F` the normal equations
+# are `L_e g = −curl_e u` (Eq. 14). Both matrices are singular (constants), so
+# refimpl **pins** the lowest-index unknown of every component to 0, factors the
+# reduced SPD matrix once with SuperLU (`splu`, symmetric mode, minimum-degree
+# ordering) and then shifts the potential to zero area-weighted mean. The
+# right-hand sides are consistent (`1ᵀ div_v u = 0`), so pinning changes only the
+# constant. `h = u − ∇f − J∇g` is what is left.
+#
+# *How many harmonic fields?* On a closed mesh `2g`, by the count above. With
+# boundary the mixed pairing `⟨⟨∇f, J∇g⟩⟩` leaves the one-sided boundary terms
+# `±Σ_{e ∈ ∂} g_e (f_j − f_i)`, so one of the potentials must be constrained on
+# the boundary:
+#
+# * `"tangential"`: `g = 0` on boundary edges (`J∇g` has no flux through `∂`);
+#   the harmonic part is then orthogonal to *every* conforming gradient, i.e.
+#   divergence-free up to the boundary: it is tangent to `∂`.
+# * `"normal"`: `f = 0` on boundary vertices (`∇f ⟂ ∂`); the harmonic part is
+#   curl-free at every edge and normal to `∂`.
+#
+# Counting for a connected mesh with `b ≥ 1` boundary loops, `|E_∂| = |V_∂|`
+# boundary edges/vertices, `3|F| = 2|E| − |E_∂|` and `χ = |V| − |E| + |F|`:
+# tangential leaves `2|F| − (|V| − 1) − (|E| − |E_∂|) = 3|F| − 2|E| + |E_∂| − χ + 1
+# = 1 − χ`, normal leaves `2|F| − (|V| − |V_∂|) − (|E| − 1)`, the same `1 − χ`.
+# With `χ = 2 − 2g − b` both are **`2g + b − 1`**: 0 for a disk, 1 for an annulus,
+# `b − 1` for a sphere with `b` holes (errata E9 records how the notes phrase it).
+# Constraining neither potential loses orthogonality; constraining both leaves
+# `|E_∂| − χ`, which depends on the mesh, not on the topology. All computed live:
+
+# %%
+if DEMO:
+    for m_, label in ((families.flat_disk(5), "disk"), (families.annulus(0.5, 1.0, 4), "annulus")):
+        B_ = face.frame_basis(m_)
+        X = (B_.T @ face.gradient_operator(m_)).toarray()
+        Y = (B_.T @ face.rotation_operator(m_) @ face.cr_gradient_operator(m_)).toarray()
+        bv, be = m_.is_boundary_vertex, m_.is_boundary_edge
+        W = np.diag(np.repeat(m_.face_areas, 2))
+        for bc_, (Xs, Ys) in {"neither fixed": (X, Y), "tangential": (X, Y[:, ~be]),
+                              "normal": (X[:, ~bv], Y), "both fixed": (X[:, ~bv], Y[:, ~be])}.items():
+            leftover = 2 * m_.n_faces - np.linalg.matrix_rank(np.hstack([Xs, Ys]))
+            cross = np.abs(Xs.T @ W @ Ys).max()
+            print(f"{label:8s} {bc_:14s} leftover {leftover:3d}   max|<<grad, J grad>>| {cross:.1e}"
+                  f"   (|E_b| - chi = {be.sum() - m_.euler_characteristic})")
+
+# %% [markdown]
+# And on the shared corpus, by the sampling count of
+# `refimpl.face.harmonic_dimension` (random fields projected twice onto the
+# harmonic space; eigenvalues of their Gram matrix above `1e-10` × the sample
+# energy — the gap to the next one is 10+ orders of magnitude):
+
+# %%
+if DEMO:
+    corpus = [("spot.obj", {}), ("kitten.obj", {}), ("eight.off", {}), ("3holes.off", {}),
+              ("fertility.off", {}), ("circle.obj", {}), ("annulus.obj", {}), ("camelhead.off", {}),
+              ("lionstatue.obj", {"repair_orientation": True}),
+              ("stanford-bunny.obj", {"remove_unreferenced": True})]
+    print(f"{'mesh':20s} {'g':>2s} {'b':>2s} {'expected':>8s} {'tangential':>10s} {'normal':>7s} {'next/last':>9s}")
+    for name, kw in corpus:
+        m = TriMesh.from_file(MESHES / name, **kw)
+        found = []
+        for bc_ in ("tangential", "normal"):
+            d_, ev_ = face.harmonic_dimension(m, bc_)
+            found.append((d_, ev_))
+        gap = found[0][1][found[0][0]] / found[0][1][found[0][0] - 1] if found[0][0] else 0.0
+        print(f"{name:20s} {m.genus:2d} {m.n_boundary_loops:2d} {face.expected_harmonic_dimension(m):8d}"
+              f" {found[0][0]:10d} {found[1][0]:7d} {gap:9.1e}")
+
+# %% [markdown]
+# (On closed meshes the boundary condition is irrelevant and both columns are
+# the closed-mesh count `2g`.)
+#
+# ### The analogue of the notes' Fig. 3
+#
+# A smooth field on `spot.obj` (genus 0) split into its parts; drawn as arrows
+# per face with pyvista, off screen. The pictures are written next to the
+# executed chapter (folder `REFIMPL_FIGURES`, default `./figures`).
+
+# %%
+if DEMO:
+    import os
+
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
+    FIG.mkdir(parents=True, exist_ok=True)
+
+    def draw(m, fields, titles, path, every=3):
+        # look along the axis of smallest extent (side view of the cow, top view of the 8)
+        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
+        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
+        surf = pv.PolyData(np.array(m.V), faces_pv)
+        pick = np.arange(0, m.n_faces, every)  # a subset of faces, so arrows stay readable
+        cen = m.V[m.F].mean(axis=1)[pick]
+        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(360 * len(fields), 380))
+        diag = np.linalg.norm(m.V.max(0) - m.V.min(0))
+        for k, (fld, ttl) in enumerate(zip(fields, titles)):
+            p.subplot(0, k)
+            fld = fld[pick]
+            pts = pv.PolyData(cen)
+            pts["v"] = fld / max(np.linalg.norm(fld, axis=1).max(), 1e-300)
+            pts["mag"] = np.linalg.norm(fld, axis=1)
+            p.add_mesh(surf, color="white", smooth_shading=False)
+            p.add_mesh(pts.glyph(orient="v", scale="mag", factor=0.03 * diag), color="crimson")
+            p.add_text(ttl, font_size=10)
+            p.camera_position = view
+        p.screenshot(str(path))
+        p.close()
+        return path
+
+    spot = TriMesh.from_file(MESHES / "spot.obj")
+    c = spot.V[spot.F].mean(axis=1)
+    u_spot = face.tangent_projection(spot, np.stack([np.cos(4 * c[:, 2]), np.sin(3 * c[:, 0]), c[:, 1]], 1))
+    d_spot = face.hodge_decomposition(spot, u_spot)
+    print("spot: |grad|, |rot|, |harmonic| / |u| =",
+          [round(face.norm(spot, x) / face.norm(spot, u_spot), 4)
+           for x in (d_spot.gradient, d_spot.rotated_gradient, d_spot.harmonic)])
+    print("written", draw(spot, [u_spot, d_spot.gradient, d_spot.rotated_gradient],
+                          ["u", "grad f (curl-free)", "J grad g (div-free)"], FIG / "01_fig3_spot.png"))
+
+# %% [markdown]
+# ### Harmonic fields of a genus-2 surface
+#
+# `eight.off` has genus 2, so `harmonic_basis` returns four fields, orthonormal
+# in Eq. 7. They circulate around the two handles and through the two holes.
+
+# %%
+if DEMO:
+    eight = TriMesh.from_file(MESHES / "eight.off")
+    H8 = face.harmonic_basis(eight)
+    gram = np.einsum("afc,bfc,f->ab", H8, H8, eight.face_areas)
+    print("basis shape", H8.shape, " max|Gram - I| =", np.abs(gram - np.eye(len(H8))).max())
+    print("max|div_v h|, max|curl_e h| =",
+          np.abs(face.divergence_vertex(eight) @ H8.reshape(len(H8), -1).T).max(),
+          np.abs(face.curl_edge(eight) @ H8.reshape(len(H8), -1).T).max())
+    print("written", draw(eight, list(H8), [f"h{k}" for k in range(len(H8))], FIG / "01_harmonic_eight.png",
+                          every=2))
+
+# %% [markdown]
+# ## 5. The de Rham vector Laplacian (Eq. 15)
+#
+# Penalizing the vertex divergence and the edge curl, each squared and divided
+# by its lumped area, gives a quadratic form on the `2|F|` frame coordinates:
+# `L_dR = D_vᵀ diag(1/a_i) D_v + C_eᵀ diag(1/a_ij) C_e`. Its kernel is exactly
+# the space of fields that are divergence-free per vertex and curl-free per
+# edge — the harmonic space (`2g` on closed meshes). With our Galerkin
+# divergence, Eq. 15 tends to `∫ div² + ∫ curl²`, twice the `E_A` of Eq. 5
+# (errata E8): for `∇z` on the unit sphere it tends to `∫ (2z)² = 16π/3`.
+
+# %%
+if DEMO:
+    from scipy.sparse.linalg import LinearOperator, eigsh, splu
+
+    m = families.torus(1.0, 0.4, 24, 12)
+    Ld, Md = face.de_rham_laplacian(m), face.frame_mass(m)
+    lu = splu((Ld + 0.5 * Md).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+    w = np.sort(eigsh(Ld.tocsc(), k=6, M=Md.tocsc(), sigma=-0.5, which="LM",
+                      OPinv=LinearOperator(Ld.shape, matvec=lu.solve), return_eigenvectors=False))
+    print("torus de Rham spectrum (smallest):", w.round(6))
+    for level in (3, 4, 5):
+        s_ = families.icosphere(level)
+        gz = face.gradient(s_, s_.V[:, 2])
+        print(f"icosphere({level}): Eq. 15 of grad z / (16 pi / 3) = {face.de_rham_energy(s_, gz) / (16 * np.pi / 3):.6f}")
+
+# %% [markdown]
+# ## 6. Convergence, measured live
+#
+# * Sphere: `u = ∇z + J∇(xy)` (surface fields sampled at face centroids and
+#   projected to the face planes); the recovered parts converge in the Eq. 7
+#   norm at rate 1, the expected order for piecewise-constant fields; the
+#   harmonic part is zero at every level.
+# * Torus of revolution: `∇φ = (−y, x, 0)/ρ²` and `J∇φ` span the harmonic fields;
+#   with `u = ∇z + 0.7∇φ − 0.3J∇φ` the recovered harmonic part converges at rate 1.
+# * CR Laplacian spectrum on icospheres: clusters `l = 2, 3` converge to `l(l+1)`
+#   at rate 2.
+#
+# The same studies run in `verification` (`face.sphere_decomposition_rate`,
+# `face.torus_harmonic_rate`, `face.cr_sphere_spectrum`) and in
+# `tests/test_face_hodge.py`.
+
+# %%
+if DEMO:
+    def fit(h, e):
+        return np.polyfit(np.log(h), np.log(e), 1)[0]
+
+    def plane(m, w):
+        n = m.face_normals
+        return w - np.einsum("fi,fi->f", w, n)[:, None] * n
+
+    hs, eg, er = [], [], []
+    for level in (3, 4, 5, 6):
+        s_ = families.icosphere(level)
+        cc = s_.V[s_.F].mean(axis=1)
+        cc /= np.linalg.norm(cc, axis=1)[:, None]
+        tang = lambda v: v - np.einsum("fi,fi->f", v, cc)[:, None] * cc  # noqa: E731
+        gr = plane(s_, tang(np.tile([0.0, 0, 1], (s_.n_faces, 1))))
+        ro = plane(s_, np.cross(cc, tang(np.stack([cc[:, 1], cc[:, 0], 0 * cc[:, 0]], 1))))
+        t0 = time.perf_counter()
+        d_ = face.hodge_decomposition(s_, gr + ro)
+        hs.append(s_.mean_edge_length)
+        eg.append(face.norm(s_, d_.gradient - gr) / face.norm(s_, gr))
+        er.append(face.norm(s_, d_.rotated_gradient - ro) / face.norm(s_, ro))
+        print(f"icosphere({level}) nF={s_.n_faces:6d}  err grad {eg[-1]:.3e}  err rot {er[-1]:.3e}"
+              f"  |h| {face.norm(s_, d_.harmonic):.1e}  ({time.perf_counter() - t0:.2f} s)")
+    print(f"fitted rates: gradient {fit(hs, eg):.3f}, rotated gradient {fit(hs, er):.3f} (theory 1)")
+
+    hs, eh = [], []
+    for n_ in (12, 24, 48, 96):
+        t_ = families.torus(1.0, 0.4, 2 * n_, n_)
+        cc = t_.V[t_.F].mean(axis=1)
+        rho2 = cc[:, 0] ** 2 + cc[:, 1] ** 2
+        dphi = np.stack([-cc[:, 1], cc[:, 0], 0 * rho2], 1) / rho2[:, None]
+        ring = np.stack([cc[:, 0], cc[:, 1], 0 * rho2], 1) * (1.0 / np.sqrt(rho2))[:, None]
+        ns = (cc - ring) / np.linalg.norm(cc - ring, axis=1)[:, None]
+        hx = plane(t_, 0.7 * dphi - 0.3 * np.cross(ns, dphi))
+        d_ = face.hodge_decomposition(t_, plane(t_, np.tile([0.0, 0, 1], (t_.n_faces, 1))) + hx)
+        hs.append(t_.mean_edge_length)
+        eh.append(face.norm(t_, d_.harmonic - hx) / face.norm(t_, hx))
+    print("torus harmonic errors", np.round(eh, 5), f"rate {fit(hs, eh):.3f} (theory 1)")
+
+    # The eigen-solve with the suite's guard: ARPACK can miss a member of a nearly degenerate
+    # multiplet, so the count below the cut is verified by Sylvester inertia (verification).
+    from verification.checks.convergence import sphere_spectrum
+
+    hs, e2, e3 = [], [], []
+    for level in (2, 3, 4, 5):
+        s_ = families.icosphere(level)
+        w, _ = sphere_spectrum(face.cr_laplacian(s_), face.cr_mass_matrix(s_), 3)
+        hs.append(s_.mean_edge_length)
+        e2.append(abs(w[4:9].mean() - 6) / 6)
+        e3.append(abs(w[9:16].mean() - 12) / 12)
+    print(f"CR spectrum rates: l=2 {fit(hs, e2):.3f}, l=3 {fit(hs, e3):.3f} (theory 2)")
