@@ -11,11 +11,11 @@ from .design import connection_adjustment, design, stroke_alignment_error  # noq
 from .frames import vertex_to_world, world_to_vertex  # noqa: F401
 from .index import index_numerators, singularity_index  # noqa: F401
 from .operators import (connection_laplacian, element_integrals, mass_matrix,  # noqa: F401
-                        smoothest_field)
+                        operators, smoothest_field)
 
 __all__ = [
     "rescale_factors", "corner_edge_angles", "half_edge_transport", "edge_transport",
     "face_curvature", "wrap_angle", "mass_matrix", "connection_laplacian", "smoothest_field",
-    "element_integrals", "vertex_to_world", "world_to_vertex", "singularity_index",
+    "element_integrals", "operators", "vertex_to_world", "world_to_vertex", "singularity_index",
     "index_numerators", "design", "connection_adjustment", "stroke_alignment_error",
 ]

@@ -35,6 +35,8 @@ are parallel (zero Dirichlet energy, natural boundary conditions).
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 __all__ = [
@@ -48,6 +50,26 @@ __all__ = [
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
+
+
+# TriMesh is immutable, so per-mesh derived arrays can be cached; entries die with the mesh.
+_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _cached(mesh, key, compute):
+    """``compute()`` once per (mesh, key); meshes that cannot be weakly referenced are not
+    cached. Cached arrays are returned read-only."""
+    try:
+        store = _CACHE.setdefault(mesh, {})
+    except TypeError:
+        return compute()
+    if key not in store:
+        val = compute()
+        for a in (val if isinstance(val, tuple) else (val,)):
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        store[key] = val
+    return store[key]
 
 
 def segment_exclusive_cumsum(values: np.ndarray, seg_first: np.ndarray) -> np.ndarray:
@@ -97,6 +119,10 @@ def corner_edge_angles(mesh) -> tuple[np.ndarray, np.ndarray]:
     ``[0, 2π]`` (``theta_prev`` of the last fan face of an interior vertex is ``2π``, the same
     direction as 0).
     """
+    return _cached(mesh, "corner_edge_angles", lambda: _corner_edge_angles(mesh))
+
+
+def _corner_edge_angles(mesh):
     F = np.asarray(mesh.F)
     nV = mesh.n_vertices
     offsets = np.asarray(mesh.one_ring_offsets)
@@ -123,8 +149,11 @@ def half_edge_transport(mesh) -> np.ndarray:
     """(nF, 3) float64 radians: ``ρ`` of the half-edge from corner ``c`` to corner ``c+1`` of
     each face, ``ρ = θ_{c+1, c} + π − θ_{c, c+1}`` (module docstring). Equal to the
     :func:`edge_transport` of that edge (sign-adjusted) up to a multiple of 2π."""
-    tn, tp = corner_edge_angles(mesh)
-    return tp[:, _NEXT] + np.pi - tn
+    def compute():
+        tn, tp = corner_edge_angles(mesh)
+        return tp[:, _NEXT] + np.pi - tn
+
+    return _cached(mesh, "half_edge_transport", compute)
 
 
 def edge_transport(mesh) -> np.ndarray:
@@ -132,8 +161,11 @@ def edge_transport(mesh) -> np.ndarray:
     each edge of ``mesh.edges``, wrapped to ``(−π, π]``. Transport of vertex-frame components:
     ``z_j = exp(i ρ_e) z_i``; for the n-th power bundle (n-direction fields in the power
     representation) use ``exp(i n ρ_e)``."""
+    return _cached(mesh, "edge_transport", lambda: _edge_transport(mesh))
+
+
+def _edge_transport(mesh):
     rho = half_edge_transport(mesh)
-    F = np.asarray(mesh.F)
     # half-edge c -> c+1 is local edge k = c+2 (opposite corner c+2)
     k = _PREV  # for c = 0, 1, 2 the local edge is 2, 0, 1
     fe = np.asarray(mesh.face_edges)[:, k]
@@ -148,6 +180,9 @@ def face_curvature(mesh) -> np.ndarray:
     holonomy ``ρ_ij + ρ_jk + ρ_ki`` (mod 2π). This is the integrated curvature of the discrete
     connection over ``t`` (``K = −dω`` in the notes' Introduction §3.4, Part III §3.1); for the
     n-th power bundle the curvature is ``n K_t``. Sum over faces: module docstring."""
-    F = np.asarray(mesh.F)
-    r = rescale_factors(mesh)
-    return ((r[F] - 1.0) * np.asarray(mesh.corner_angles)).sum(axis=1)
+    def compute():
+        F = np.asarray(mesh.F)
+        r = rescale_factors(mesh)
+        return ((r[F] - 1.0) * np.asarray(mesh.corner_angles)).sum(axis=1)
+
+    return _cached(mesh, "face_curvature", compute)

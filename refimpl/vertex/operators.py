@@ -27,10 +27,10 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
 from .._generated import vertex_integrals as _vi
-from .connection import edge_transport, face_curvature
+from .connection import _cached, edge_transport, face_curvature
 
-__all__ = ["mass_matrix", "connection_laplacian", "smoothest_field", "OMEGA_SWITCH",
-           "element_integrals"]
+__all__ = ["mass_matrix", "connection_laplacian", "operators", "smoothest_field",
+           "OMEGA_SWITCH", "element_integrals"]
 
 # |n K_t| at which the kernels switch from the series to the closed form; equal to the
 # chapter's OMEGA_SWITCH (tests/test_vertex_operators.py checks they agree there).
@@ -70,33 +70,46 @@ def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
     return out
 
 
+def _structure(mesh):
+    """CSR pattern of the one-ring stencil and the permutation that scatters
+    [upper (per edge, canonical i < j) | lower (per edge, conjugated) | diagonal] into it."""
+    edges = np.asarray(mesh.edges)
+    nV, nE = mesh.n_vertices, len(edges)
+    rows = np.concatenate([edges[:, 0], edges[:, 1], np.arange(nV)])
+    cols = np.concatenate([edges[:, 1], edges[:, 0], np.arange(nV)])
+    order = np.lexsort((cols, rows))
+    idx_t = np.int32 if 2 * nE + nV < 2**31 else np.int64
+    indptr = np.zeros(nV + 1, dtype=idx_t)
+    np.cumsum(np.bincount(rows, minlength=nV), out=indptr[1:])
+    return indptr, cols[order].astype(idx_t), order
+
+
 def _assemble(mesh, n: int, Y: np.ndarray, edge_phase=None) -> sps.csr_matrix:
     """Hermitian CSR from element data Y (nF, 2, 3): diagonal per corner, and the entry of the
     counter-clockwise half-edge (corner k+1 -> k+2) per local edge k. ``edge_phase`` (nE,)
     overrides the bundle transport ``n ρ_e`` (canonical orientation), e.g. for an adjusted
     connection in design."""
     F = np.asarray(mesh.F)
-    edges = np.asarray(mesh.edges)
     fe = np.asarray(mesh.face_edges).ravel()
     sg = np.asarray(mesh.face_edge_signs).ravel()
-    nV, nE = mesh.n_vertices, len(edges)
+    nV, nE = mesh.n_vertices, mesh.n_edges
     off = Y[:, 1, :].ravel()
     # canonical orientation i -> j: a face walking j -> i contributes the conjugate
-    off = np.where(sg > 0, off, off.conj())
-    acc = np.bincount(fe, weights=off.real, minlength=nE) + 1j * np.bincount(
-        fe, weights=off.imag, minlength=nE)
+    re = np.bincount(fe, weights=off.real, minlength=nE)
+    im = np.bincount(fe, weights=np.where(sg > 0, off.imag, -off.imag), minlength=nE)
     if edge_phase is None:
         edge_phase = n * edge_transport(mesh)
-    upper_vals = np.exp(-1j * edge_phase) * acc
+    upper = np.exp(-1j * edge_phase) * (re + 1j * im)
     diag = np.bincount(F.ravel(), weights=Y[:, 0, :].real.ravel(), minlength=nV)
-    indptr = np.zeros(nV + 1, dtype=np.int64)
-    np.cumsum(np.bincount(edges[:, 0], minlength=nV), out=indptr[1:])
-    upper = sps.csr_matrix((upper_vals, edges[:, 1], indptr), shape=(nV, nV))
-    D = sps.csr_matrix((diag.astype(np.complex128), np.arange(nV), np.arange(nV + 1)),
-                       shape=(nV, nV))
-    out = (upper + upper.conj().T.tocsr() + D).tocsr()
-    out.sort_indices()
-    return out
+    indptr, indices, order = _cached(mesh, "csr_structure", lambda: _structure(mesh))
+    vals = np.concatenate([upper, upper.conj(), diag.astype(np.complex128)])[order]
+    return sps.csr_matrix((vals, indices, indptr), shape=(nV, nV))
+
+
+def operators(mesh, n: int = 1, *, lumped: bool = False):
+    """``(connection_laplacian(mesh, n), mass_matrix(mesh, n, lumped=lumped))`` in one call
+    (the connection data and the sparsity pattern are computed once)."""
+    return connection_laplacian(mesh, n), mass_matrix(mesh, n, lumped=lumped)
 
 
 def mass_matrix(mesh, n: int = 1, *, lumped: bool = False) -> sps.csr_matrix:
