@@ -65,8 +65,10 @@ class BoundaryConditionError(ValueError):
 
 
 def _require_mesh(mesh) -> None:
+    # Look the names up on the class (or instance dict) so that probing does not evaluate a
+    # TriMesh's cached properties (topology, frames) that the caller may never need.
     for name in ("V", "F", "edges", "face_edges", "face_areas", "face_normals", "face_frames"):
-        if not hasattr(mesh, name):
+        if not (hasattr(type(mesh), name) or name in getattr(mesh, "__dict__", {})):
             raise TypeError(f"expected a refimpl.TriMesh, got {type(mesh).__name__} (no .{name})")
 
 

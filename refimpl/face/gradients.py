@@ -52,22 +52,27 @@ def cr_gradients(mesh) -> np.ndarray:
     return cr.cr_gradients(_corners(mesh))
 
 
-def _face_operator(columns: np.ndarray, local: np.ndarray, n_cols: int) -> sps.csr_matrix:
+def _face_operator(columns: np.ndarray, local: np.ndarray, n_cols: int,
+                   sort: bool = True) -> sps.csr_matrix:
     """CSR ``(3 nF, n_cols)``: row ``3f + c`` has entries ``local[f, k, c]`` at ``columns[f, k]``.
 
-    Built directly in CSR form (3 non-zeros per row, indices sorted within each row); the
-    three columns of a face are distinct, so there are no duplicates to sum.
+    Built directly in CSR form (3 non-zeros per row); the three columns of a face are distinct,
+    so there are no duplicates to sum. ``sort=False`` skips sorting the indices within rows
+    (for callers that transpose right away, which sorts anyway).
     """
     nF = columns.shape[0]
-    order = np.argsort(columns, axis=1, kind="stable")
-    cols = np.take_along_axis(columns, order, axis=1)
-    vals = np.take_along_axis(local, order[:, :, None], axis=1)  # (nF, 3 [k sorted], 3 [c])
+    if sort:
+        order = np.argsort(columns, axis=1, kind="stable")
+        cols = np.take_along_axis(columns, order, axis=1)
+        vals = np.take_along_axis(local, order[:, :, None], axis=1)  # (nF, 3 [k sorted], 3 [c])
+    else:
+        cols, vals = columns, local
     idx_dtype = np.int32 if max(n_cols, 9 * nF) < 2**31 - 1 else np.int64
     indices = np.repeat(cols[:, None, :], 3, axis=1).reshape(-1).astype(idx_dtype, copy=False)
     data = np.ascontiguousarray(np.transpose(vals, (0, 2, 1))).reshape(-1)
     indptr = np.arange(0, 9 * nF + 1, 3, dtype=idx_dtype)
     out = sps.csr_matrix((data, indices, indptr), shape=(3 * nF, n_cols))
-    out.has_sorted_indices = True
+    out.has_sorted_indices = sort
     return out
 
 

@@ -27,8 +27,8 @@ import numpy as np
 import scipy.sparse as sps
 
 from .._generated import cr
-from .frames import _diag, _require_mesh, face_mass
-from .gradients import _corners, cr_gradient_operator, gradient_operator, rotation_operator
+from .frames import _diag, _require_mesh
+from .gradients import _corners, _face_operator, cr_gradients, hat_gradients
 
 __all__ = [
     "divergence_edge",
@@ -42,31 +42,55 @@ __all__ = [
 ]
 
 
+def _weak(mesh, columns, grads, n_cols, rotate: bool) -> sps.csr_matrix:
+    """``−Xᵀ M_F`` (``rotate=False``) or ``Xᵀ M_F J`` (``rotate=True``) for the face operator X
+    whose per-face basis gradients are ``grads`` (nF, 3, 3), assembled directly as the
+    transpose of a face operator with local values ``−|t| ∇b`` resp. ``−|t| n × ∇b`` (because
+    ``(Xᵀ M_F J)ᵀ = Jᵀ M_F X = −M_F J X``), without sparse matrix products."""
+    area = np.asarray(mesh.face_areas, dtype=np.float64)[:, None]
+    if rotate:  # n × ∇b, component by component (np.cross is slow on (nF, 3, 3) stacks)
+        n = np.asarray(mesh.face_normals, dtype=np.float64)
+        local = np.empty_like(grads)
+        for c in range(3):  # the three components, not a loop over elements
+            c1, c2 = (c + 1) % 3, (c + 2) % 3
+            local[:, :, c] = n[:, c1, None] * grads[:, :, c2] - n[:, c2, None] * grads[:, :, c1]
+        local *= -area[:, :, None]
+    else:
+        local = grads * -area[:, :, None]
+    out = _face_operator(columns, local, n_cols, sort=False).T.tocsr()
+    out.has_sorted_indices = True  # the CSC -> CSR transpose emits sorted indices
+    return out
+
+
 def divergence_edge(mesh) -> sps.csr_matrix:
     """Edge divergence of Eq. 8, ``(nE, 3 nF)`` CSR: the net flux of ``u`` out of the CR cell of
     each edge, ``[∇·u]_ij = ⟨u_ijk, n×e_ij⟩ − ⟨u_jil, n×e_ij⟩`` (= ``−G_crᵀ M_F``). A boundary
     edge keeps its one existing term. Units: length."""
-    return (-(cr_gradient_operator(mesh).T @ face_mass(mesh))).tocsr()
+    _require_mesh(mesh)
+    return _weak(mesh, np.asarray(mesh.face_edges), cr_gradients(mesh), int(mesh.edges.shape[0]), False)
 
 
 def curl_edge(mesh) -> sps.csr_matrix:
     """Edge curl of Eq. 8, ``(nE, 3 nF)`` CSR: circulation ``[∇×u]_ij = ⟨u_jil, e_ij⟩ −
     ⟨u_ijk, e_ij⟩`` along the canonical edge direction (= ``G_crᵀ M_F J``). Units: length."""
-    return (cr_gradient_operator(mesh).T @ face_mass(mesh) @ rotation_operator(mesh)).tocsr()
+    _require_mesh(mesh)
+    return _weak(mesh, np.asarray(mesh.face_edges), cr_gradients(mesh), int(mesh.edges.shape[0]), True)
 
 
 def divergence_vertex(mesh) -> sps.csr_matrix:
     """Vertex divergence, ``(nV, 3 nF)`` CSR: ``[∇·u]_i = −Σ_{t ∋ i} |t| ⟨u_t, ∇φ_i⟩ =
     −½ Σ_{t ∋ i} ⟨u_t, n × e_jk⟩`` -- the Galerkin weak divergence, **half** of Eq. 9 as
     printed (errata E1b). ``−divergence_vertex @ G = L`` (Eq. 11). Units: length."""
-    return (-(gradient_operator(mesh).T @ face_mass(mesh))).tocsr()
+    _require_mesh(mesh)
+    return _weak(mesh, np.asarray(mesh.F), hat_gradients(mesh), int(mesh.V.shape[0]), False)
 
 
 def curl_vertex(mesh) -> sps.csr_matrix:
     """Vertex curl, ``(nV, 3 nF)`` CSR: ``[∇×u]_i = Σ_{t ∋ i} |t| ⟨u_t, −J∇φ_i⟩ =
     ½ Σ_{t ∋ i} ⟨u_t, e_jk⟩`` (``e_jk`` the edge opposite ``i``, oriented by the face) -- half
     of Eq. 9 as printed (errata E1b). Units: length."""
-    return (gradient_operator(mesh).T @ face_mass(mesh) @ rotation_operator(mesh)).tocsr()
+    _require_mesh(mesh)
+    return _weak(mesh, np.asarray(mesh.F), hat_gradients(mesh), int(mesh.V.shape[0]), True)
 
 
 def _assemble_edges(mesh, local: np.ndarray) -> sps.csr_matrix:
