@@ -44,6 +44,7 @@ if DEMO:
     from pathlib import Path
 
     import numpy as np
+    import scipy.sparse as sps
 
     import refimpl
     from refimpl import TriMesh, families
@@ -137,11 +138,11 @@ MW_param
 # coordinates (the dot products of `a = e2`, `b = −e1`).
 
 # %%
-E = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"e{k}_{'xyz'[c]}", real=True))
-ev = [E[k, :].T for k in range(3)]
+Esym = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"e{k}_{'xyz'[c]}", real=True))
+ev = [Esym[k, :].T for k in range(3)]
 Psym = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"p{k}_{'xyz'[c]}", real=True))
 pv = [Psym[k, :].T for k in range(3)]
-edge_defs = tuple((E[k, c], (pv[PREV[k]] - pv[NEXT[k]])[c]) for k in range(3) for c in range(3))
+edge_defs = tuple((Esym[k, c], (pv[PREV[k]] - pv[NEXT[k]])[c]) for k in range(3) for c in range(3))
 n2 = ev[1].cross(ev[2])
 dbl_area = sp.sqrt(n2.dot(n2))  # 2|t|
 area_t = dbl_area / 2
@@ -167,7 +168,7 @@ MW_emit = sp.Matrix(3, 3, lambda k, l_: sp.factor(whitney_mass_entry(k, l_)))
 # The coordinate form equals the chart integral: substitute G = [[a·a, a·b], [a·b, b·b]]
 # with a = p1 - p0 = e2 and b = p2 - p0 = -e1 (positive-definite Gram matrix).
 to_metric = {g00: ev[2].dot(ev[2]), g01: -ev[2].dot(ev[1]), g11: ev[1].dot(ev[1])}
-e0_rel = {E[0, c]: -(E[1, c] + E[2, c]) for c in range(3)}  # e0 + e1 + e2 = 0
+e0_rel = {Esym[0, c]: -(Esym[1, c] + Esym[2, c]) for c in range(3)}  # e0 + e1 + e2 = 0
 for k in range(3):
     for l_ in range(3):
         lhs = MW_emit[k, l_].subs(e0_rel)
@@ -236,3 +237,339 @@ result = emit.publish(
 )
 print(("wrote " if result.written else "checked ") + str(result.path),
       "" if result.written else f"(up to date: {result.up_to_date})")
+
+# %% [markdown]
+# ## 4. Whitney forms at work
+#
+# `refimpl.edge.whitney(mesh, c, face, barycentric)` evaluates Eq. 16 at any
+# point; `whitney_basis` gives the three basis fields of a face, already
+# multiplied by the face-edge signs so that they refer to the canonically
+# oriented edges. Below: the basis field of one interior edge of a small disk,
+# drawn on its two faces (its support). Along the edge its tangential component
+# is constant, `1/|e|`; across the edge its normal component jumps, which is
+# the discontinuity the notes mention after Eq. 16.
+
+# %%
+if DEMO:
+    import os
+
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
+    FIG.mkdir(parents=True, exist_ok=True)
+
+    def pv_surface(m):
+        return pv.PolyData(np.array(m.V), np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel())
+
+    disk = families.flat_disk(4)
+    e_star = int(np.argmin(np.linalg.norm(disk.V[disk.edges].mean(axis=1), axis=1)))
+    support = disk.edge_faces[e_star]
+    c_basis = np.zeros(disk.n_edges)
+    c_basis[e_star] = 1.0
+    rng = np.random.default_rng(0)
+    fs = np.repeat(support, 60)
+    B = rng.dirichlet(np.ones(3), size=len(fs))
+    X = np.einsum("nk,nkc->nc", B, disk.V[disk.F[fs]])
+    U = E.whitney(disk, c_basis, fs, B)
+    p = pv.Plotter(off_screen=True, window_size=(520, 420))
+    p.add_mesh(pv_surface(disk), show_edges=True, color="white")
+    pts = pv.PolyData(X)
+    pts["u"] = U
+    p.add_mesh(pts.glyph(orient="u", scale=False, factor=0.04), color="crimson")
+    p.add_mesh(pv.Line(disk.V[disk.edges[e_star, 0]], disk.V[disk.edges[e_star, 1]]),
+               color="blue", line_width=5)
+    p.camera_position = "xy"
+    p.screenshot(str(FIG / "02_whitney_basis.png"))
+    p.close()
+    # tangential continuity, normal jump across e_star
+    t = disk.edge_vectors[e_star] / disk.edge_lengths[e_star]
+    mid_b = []  # the point at a quarter of the edge, seen from each of its two faces
+    i0, j0 = disk.edges[e_star]
+    for f in support:
+        b = np.zeros(3)
+        b[list(disk.F[f]).index(i0)], b[list(disk.F[f]).index(j0)] = 0.75, 0.25
+        mid_b.append(E.whitney(disk, c_basis, np.array([f]), b[None])[0])
+    n_in = np.cross([0, 0, 1.0], t)
+    print("tangential components at a quarter of the edge, from both faces:",
+          [round(float(u @ t) * disk.edge_lengths[e_star], 12) for u in mid_b], "(× |e|)")
+    print("normal components:", [round(float(u @ n_in), 4) for u in mid_b])
+
+# %% [markdown]
+# ## 5. d, ⋆, δ and the Hodge Laplacian (Eq. 17, 18)
+#
+# `d0` and `d1` are the signed incidence matrices of chapter 00. The diagonal
+# stars are ratios of dual to primal measures; refimpl offers the circumcentric
+# ones of the notes, a barycentric variant (always positive) and the Whitney
+# Galerkin mass for ⋆1. The codifferentials are the ⋆-adjoints of d,
+# `δ1 = ⋆0⁻¹ d0ᵀ ⋆1`, `δ2 = ⋆1⁻¹ d1ᵀ ⋆2`, and with these signs **δ1 is minus the
+# divergence** (erratum E12; §4.2 of the notes silently uses this sign when it
+# calls positive `s_v` sinks). `M = d1ᵀ ⋆2 d1 + ⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1` (Eq. 17)
+# is the weak form: `cᵀ M c` is the squared curl plus squared divergence, and
+# the spectrum of the Hodge Laplacian is that of the pencil `(M, ⋆1)`.
+#
+# The identities, computed now on an irregular Delaunay sphere (relative to
+# the scale of each computation):
+
+# %%
+if DEMO:
+    bump = families.delaunay_sphere(2000, seed=2)  # irregular, Delaunay (⋆1 > 0)
+    rng = np.random.default_rng(1)
+    f, c, b = (rng.normal(size=n) for n in (bump.n_vertices, bump.n_edges, bump.n_faces))
+    D0, D1, S0, S1, S2 = E.d0(bump), E.d1(bump), E.star0(bump), E.star1(bump), E.star2(bump)
+    L = refimpl.cotan_laplacian(bump)
+    Linv0 = sps.diags(1.0 / S0.diagonal()) @ L
+    rows = [
+        ("d1 d0 = 0", abs(D1 @ D0).max()),
+        ("<d0 f, c>_⋆1 = <f, δ1 c>_⋆0",
+         abs((D0 @ f) @ (S1 @ c) - f @ (S0 @ (E.delta1(bump) @ c))) / (np.abs(D0 @ f) @ np.abs(S1 @ c))),
+        ("<d1 c, b>_⋆2 = <c, δ2 b>_⋆1",
+         abs((D1 @ c) @ (S2 @ b) - c @ (S1 @ (E.delta2(bump) @ b))) / (np.abs(D1 @ c) @ np.abs(S2 @ b))),
+        ("δ1 d0 = ⋆0⁻¹ L", abs(E.delta1(bump) @ D0 - Linv0).max() / abs(Linv0).max()),
+    ]
+    M = E.hodge_laplacian_1(bump)
+    rows.append(("M = Mᵀ", abs(M - M.T).max() / abs(M).max()))
+    for name, val in rows:
+        print(f"  {name:32s} {val:.1e}")
+    ico = families.icosphere(4)
+    Mi = E.hodge_laplacian_1(ico)
+    print("nonzeros per row of M (Eq. 18): icosphere(4)", round(Mi.nnz / Mi.shape[0], 3),
+          " irregular Delaunay sphere", round(M.nnz / M.shape[0], 3))
+
+# %% [markdown]
+# **Eq. 18 (erratum E10).** Written out for the edge `e_ij` with the face
+# `t_ijk` on its left and `t_ijl` on its right, the row of M has the second
+# face term with a **plus** sign (both faces contribute `+1/|t|` to the
+# diagonal: the curl energy is a sum of squares), and the divergence bracket
+# with the **opposite** sign to the printed one when the sums run over edges
+# oriented away from `v_j` and `v_i`: `⋆1_e (Σ_k ⋆1_ik c_ik / |v_i*| −
+# Σ_l ⋆1_jl c_jl / |v_j*|)`. `tests/test_edge_dec.py::
+# test_eq18_row_as_printed_vs_corrected` evaluates both forms against `M c`.
+
+# %% [markdown]
+# ## 6. Hodge decomposition (Eq. 19) on a genus-2 surface
+#
+# `hodge_decomposition(mesh, c)` solves two Poisson problems, `L α = d0ᵀ ⋆1 c`
+# (vertices) and `(d1 ⋆1⁻¹ d1ᵀ) γ = d1 c` (faces, `β = ⋆2⁻¹ γ`), pinning one
+# unknown per singular component and projecting the potentials to zero mean;
+# the harmonic part is what remains. `harmonic_basis` builds 2g closed,
+# non-exact generators by tree–cotree and removes their exact part; with a
+# boundary it does the same in the absolute (tangential) or relative (normal)
+# complex, giving 2g + b − 1 in both cases. The circumcentric ⋆1 must be
+# positive to be an inner product: on `eight.off` it is, on `3holes.off` it is
+# not (the barycentric star works there).
+
+# %%
+if DEMO:
+    eight = TriMesh.from_file(SHARED / "eight.off")
+    print(eight, " ⋆1 > 0:", bool((E.star1(eight).diagonal() > 0).all()))
+    cen = eight.V[eight.F].mean(axis=1)
+    field = lambda X: np.stack([np.sin(3 * X[:, 1]), np.cos(2 * X[:, 0]) * X[:, 2],  # noqa: E731
+                                X[:, 0] * X[:, 1]], 1)
+    c8 = E.de_rham(eight, field, points=2)
+    dec8 = E.hodge_decomposition(eight, c8)
+    s1e = E.star1(eight).diagonal()
+    nrm = lambda x: float(np.sqrt(x @ (s1e * x)))  # noqa: E731
+    print("harmonic dimension:", E.harmonic_basis(eight).shape[1], "(2g = 4)")
+    print("‖exact‖, ‖coexact‖, ‖harmonic‖ / ‖c‖:",
+          [round(nrm(x) / nrm(c8), 4) for x in (dec8.exact, dec8.coexact, dec8.harmonic)])
+    print("cross inner products / ‖c‖²:",
+          [f"{(x @ (s1e * y)) / nrm(c8) ** 2:.1e}" for x, y in
+           ((dec8.exact, dec8.coexact), (dec8.exact, dec8.harmonic), (dec8.coexact, dec8.harmonic))])
+    print("curl of exact, div of coexact, both of harmonic:",
+          f"{abs(E.d1(eight) @ dec8.exact).max():.1e} {abs(E.delta1(eight) @ dec8.coexact).max():.1e}",
+          f"{abs(E.d1(eight) @ dec8.harmonic).max():.1e} {abs(E.delta1(eight) @ dec8.harmonic).max():.1e}")
+
+    def vertex_field(m, c):
+        """Whitney field averaged at vertices (for drawing only), tangent to the vertex normal."""
+        acc = np.zeros((m.n_vertices, 3))
+        for k in range(3):  # the three corners
+            b = np.zeros((m.n_faces, 3))
+            b[:, k] = 1.0
+            u = E.whitney(m, c, np.arange(m.n_faces), b)
+            for ax in range(3):
+                acc[:, ax] += np.bincount(m.F[:, k], weights=u[:, ax], minlength=m.n_vertices)
+        n = m.vertex_normals
+        acc -= np.einsum("vi,vi->v", acc, n)[:, None] * n
+        return acc
+
+    def streamlines(m, fields, titles, path, n_seeds=300, seed_faces=None):
+        surf = pv_surface(m)
+        diag = float(np.linalg.norm(m.V.max(0) - m.V.min(0)))
+        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
+        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(380 * len(fields), 400))
+        rng = np.random.default_rng(0)
+        for k, (c_, ttl) in enumerate(zip(fields, titles)):
+            p.subplot(0, k)
+            s = surf.copy()
+            vf = vertex_field(m, c_)
+            s["v"] = vf / max(np.linalg.norm(vf, axis=1).max(), 1e-300)
+            fsel = rng.choice(m.n_faces, size=min(n_seeds, m.n_faces), replace=False)
+            seeds = pv.PolyData(m.V[m.F[fsel]].mean(axis=1))
+            p.add_mesh(surf, color="white")
+            try:
+                sl = s.streamlines_from_source(seeds, vectors="v", surface_streamlines=True,
+                                               max_length=0.5 * diag, integration_direction="both")
+                if sl.n_points:
+                    p.add_mesh(sl, color="crimson", line_width=2)
+            except Exception as exc:  # noqa: BLE001 - drawing only; fall back to arrows
+                print("streamlines failed, drawing arrows:", exc)
+                p.add_mesh(s.glyph(orient="v", scale=False, factor=0.02 * diag), color="crimson")
+            p.add_text(ttl, font_size=10)
+            p.camera_position = view
+        p.screenshot(str(path))
+        p.close()
+        return path
+
+    H8 = E.harmonic_basis(eight)
+    print("written", streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
+                                 FIG / "02_harmonic_eight.png"))
+    print("written", streamlines(eight, [c8, dec8.exact, dec8.coexact, dec8.harmonic],
+                                 ["c", "d α", "δ β", "h"], FIG / "02_decomposition_eight.png"))
+
+# %% [markdown]
+# ## 7. Rates, computed live
+#
+# Errors against the analytic ground truth of DESIGN.md over four levels (the
+# tests assert the same rates over the same levels):
+#
+# * de Rham + Whitney interpolation of a nonlinear field, L2 error: O(h);
+# * the Killing field (−y, x, 0) on the sphere: reproduced to rounding;
+# * the spectrum of `(M, ⋆1)` on icospheres (erratum E13: M is the weak
+#   operator): 2 (×6) and 6 (×10), O(h²);
+# * torus (R, r) = (1, 0.4): the squared norms of the harmonic forms with
+#   periods 2π: 4π² r/√(R²−r²) and 4π² √(R²−r²)/r, O(h²).
+
+# %%
+if DEMO:
+    import scipy.sparse.linalg as ssla
+
+    from refimpl.edge.derham import TRIANGLE_RULES
+
+    def l2_err(m, fld, c):
+        Bq, wq = TRIANGLE_RULES[4]
+        tot = 0.0
+        for q in range(len(wq)):
+            Bb = np.broadcast_to(Bq[q], (m.n_faces, 3))
+            Xq = np.einsum("fk,fkc->fc", Bb, m.V[m.F])
+            u = fld(Xq)
+            u = u - np.einsum("fi,fi->f", u, m.face_normals)[:, None] * m.face_normals
+            d = E.whitney(m, c, np.arange(m.n_faces), Bb) - u
+            tot += wq[q] * np.sum(m.face_areas * np.einsum("fi,fi->f", d, d))
+        return np.sqrt(tot)
+
+    nonlin = lambda X: np.stack([np.sin(2 * X[:, 1]) + X[:, 2] ** 2, np.cos(3 * X[:, 0]),  # noqa: E731
+                                 X[:, 0] * X[:, 1] * np.exp(X[:, 2])], 1)
+    killing = lambda X: np.stack([-X[:, 1], X[:, 0], 0 * X[:, 0]], 1)  # noqa: E731
+    table = []
+    for L_ in (1, 2, 3, 4):
+        m = families.icosphere(L_)
+        w = np.sort(ssla.eigsh(E.hodge_laplacian_1(m), k=16, M=E.star1(m), sigma=-0.5,
+                               which="LM")[0])
+        table.append((m.mean_edge_length, l2_err(m, nonlin, E.de_rham(m, nonlin, points=2)),
+                      l2_err(m, killing, E.de_rham(m, killing)),
+                      np.abs(w[:6] - 2).max() / 2, np.abs(w[6:] - 6).max() / 6))
+    table = np.array(table)
+    rate = lambda col: np.polyfit(np.log(table[:, 0]), np.log(table[:, col]), 1)[0]  # noqa: E731
+    print(" h       L2(nonlin)  L2(Killing)  λ(l=1)    λ(l=2)")
+    for row in table:
+        print(" ".join(f"{v:.3e}" for v in row))
+    print(f"rates: nonlinear {rate(1):.2f}, spectrum l=1 {rate(3):.2f}, l=2 {rate(4):.2f}")
+
+# %% [markdown]
+# ## 8. Design after Fisher et al. 2007 (§4)
+#
+# `design(mesh, s=..., r=..., constraints=..., boundary=...)` solves the normal
+# equations of §4.1, `(M + Zᵀ W Z) c = d1ᵀ ⋆2 r + ⋆1 d0 s + Zᵀ W c_z`, after
+# the zero-mean corrections of §4.2 (per component, and only where the
+# divergence theorem constrains the data). Pictures below are the situations of
+# the notes' Fig. 7 (a single source — the correction adds a uniform sink
+# everywhere, so the flow ends all over the surface rather than at extremities
+# as the notes' hoofs; and a balanced source/sink pair), Fig. 8 (a stroke) and
+# Fig. 9/10 (boundary conditions compared on `camelhead.off`).
+
+# %%
+if DEMO:
+    spot = TriMesh.from_file(SHARED / "spot.obj")
+    top = int(np.argmax(spot.V[:, 1]))
+    low = int(np.argmin(spot.V[:, 1]))
+    s1v = np.zeros(spot.n_vertices)
+    s1v[top] = -1.0 / spot.barycentric_areas[top]
+    one = E.design(spot, s=s1v, kind="barycentric")
+    s2v = s1v.copy()
+    s2v[low] = 1.0 / spot.barycentric_areas[low]
+    pair = E.design(spot, s=s2v, kind="barycentric")
+    print("single source: removed mean", one.s_mean, "; pair: removed mean", pair.s_mean)
+    path = E.face_path(spot, int(np.argmin(spot.V[spot.F].mean(1)[:, 0])),
+                       int(np.argmax(spot.V[spot.F].mean(1)[:, 0])))
+    stroke = E.design(spot, s=s2v, constraints=E.stroke_constraints(spot, path, weight=1e3),
+                      kind="barycentric")
+    print("written", streamlines(spot, [one.c, pair.c, stroke.c],
+                                 ["single source", "source + sink", "source + sink + stroke"],
+                                 FIG / "02_design_spot.png"))
+
+    camel = TriMesh.from_file(SHARED / "camelhead.off")
+    cc = camel.V[camel.F].mean(axis=1)
+    mid = int(np.argmin(np.linalg.norm(camel.V - camel.V.mean(0), axis=1)))
+    sc = np.zeros(camel.n_vertices)
+    sc[mid] = -1.0 / camel.barycentric_areas[mid]
+    runs = {}
+    for name, kw in (("tangential", {}), ("normal", {}),
+                     ("angle", {"beta": np.pi / 4})):
+        t0 = time.perf_counter()
+        runs[name] = E.design(camel, s=sc, boundary=name, kind="barycentric", **kw)
+        print(f"camelhead {name:10s} {time.perf_counter() - t0:.2f} s")
+    print("written", streamlines(camel, [r.c for r in runs.values()],
+                                 ["tangential", "normal", "fixed angle pi/4"],
+                                 FIG / "02_boundary_camelhead.png"))
+
+# %% [markdown]
+# ### Re-solving after a constraint change
+#
+# `Design.resolve(add=..., remove=...)` reuses the LU factor of the first
+# solve through the Woodbury identity (k + 1 back-substitutions for k changed
+# rows). Measured on a 20k-face sphere (the benchmark repeats this on 100k
+# faces):
+
+# %%
+if DEMO:
+    big = families.icosphere(5)
+    sb = np.zeros(big.n_vertices)
+    sb[0] = -1.0
+    t0 = time.perf_counter()
+    Dg = E.design(big, s=sb, constraints=E.vector_constraints(big, [7], [[1.0, 0, 0]]))
+    t_first = time.perf_counter() - t0
+    change = E.vector_constraints(big, [4000], [[0, 1.0, 0]])
+    t0 = time.perf_counter()
+    c_fast = Dg.resolve(add=change)
+    t_fast = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    c_full = E.design(big, s=sb, constraints=Dg.constraints + change).c
+    t_full = time.perf_counter() - t0
+    print(f"first solve {t_first:.2f} s, re-solve {t_fast:.3f} s, refactor {t_full:.2f} s: "
+          f"{t_full / t_fast:.0f}x; difference {abs(c_fast - c_full).max() / abs(c_full).max():.1e}")
+
+# %% [markdown]
+# ## 9. Pros and cons, measured
+#
+# * **No frames** (notes' pros): every quantity above was computed without a
+#   tangent frame; the only orientation is the edge's, fixed by vertex order.
+# * **Exact structure**: `d1 d0 = 0` holds exactly in integers, Stokes holds
+#   to rounding for linear fields, and the harmonic dimension is topological
+#   (2g, 2g + b − 1) on every mesh, Delaunay or not.
+# * **Accuracy**: the spectrum converges at O(h²) on Delaunay meshes, the
+#   interpolated field at O(h) (the lowest-order Nédélec rate).
+# * **Cons**: the normal component jumps across edges (§4 above); the
+#   circumcentric ⋆1 is indefinite on non-Delaunay meshes (spot.obj has 269
+#   edges with ⋆1 ≤ 0, fertility.off 1434), which breaks the Hodge
+#   decomposition's inner product and the eigenproblem (the barycentric star
+#   is the fallback, at lower accuracy); no vector at vertices (the drawings
+#   average faces); and the free boundary condition needs more than the normal
+#   equations (not implemented, see `refimpl.edge.design`).
+
+# %%
+if DEMO:
+    for name in ("spot.obj", "3holes.off", "fertility.off", "eight.off", "kitten.obj"):
+        m = TriMesh.from_file(SHARED / name)
+        print(f"{name:16s} edges with circumcentric ⋆1 <= 0: {int((E.star1(m).diagonal() <= 0).sum())}"
+              f" of {m.n_edges}")

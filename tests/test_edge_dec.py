@@ -105,7 +105,7 @@ def test_hodge_laplacian_structure(sphere3):
 
 
 def test_eq18_row_as_printed_vs_corrected(sphere3):
-    """Erratum E6: Eq. 18 as printed has the wrong sign on the second face term and on the
+    """Erratum E10: Eq. 18 as printed has the wrong sign on the second face term and on the
     whole divergence term; the corrected row equals the row of M (Eq. 17)."""
     m = sphere3
     rng = np.random.default_rng(1)
@@ -236,7 +236,7 @@ def test_whitney_mass_exact_on_constant_fields_and_circumcentric_star(bumpy):
 
 
 def test_whitney_texture_variant_matches_pushforward():
-    """Erratum E7. On a flat mesh with the linear texture map x -> A x (Jacobian A), the
+    """Erratum E11. On a flat mesh with the linear texture map x -> A x (Jacobian A), the
     texture-domain formula returns A^{-T} u (the 1-form carried over: line integrals along
     texture edges are preserved), not the push-forward A u the notes suggest."""
     m = families.flat_disk(4)

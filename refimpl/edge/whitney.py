@@ -93,7 +93,7 @@ def whitney_texture(mesh, c, face, barycentric, uv) -> np.ndarray:
     (..., 2) texture-space vectors whose line integrals along the texture edges are the
     edge values c (faces may be flipped in texture space).
 
-    Caution (erratum E7): this is the 1-form carried to the texture domain, i.e. ``J⁻ᵀ u``
+    Caution (erratum E11): this is the 1-form carried to the texture domain, i.e. ``J⁻ᵀ u``
     for the surface-to-texture Jacobian J, **not** the push-forward ``J u`` of the tangent
     vector. The two agree only where J is a rotation (isometric texture maps); for a
     conformal map with scale s they differ by s², in general also in direction.
