@@ -19,3 +19,4 @@ except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not 
 
 from . import face  # noqa: E402,F401  (face-based fields, notes Part I; chapter 01)
 from . import vertex  # noqa: E402,F401  (vertex-based fields, notes Part III; chapter 03)
+from . import edge  # noqa: E402,F401  (edge-based fields / DEC, notes Part II; chapter 02)

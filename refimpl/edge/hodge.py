@@ -149,18 +149,16 @@ def cohomology_generators(mesh, boundary: str = "tangential") -> np.ndarray:
     # does not reach the outside node (those equations sum to zero).
     _, lab = connected_components(dual + dual.T, directed=False)
     reach = lab[:nF] == lab[outside]
-    seen = np.zeros(lab.max() + 1, bool)
-    uniq, first = np.unique(lab[:nF], return_index=True)
+    _, first = np.unique(lab[:nF], return_index=True)
     drop = np.zeros(nF, bool)
     drop[first[~reach[first]]] = True
     D1 = d1(mesh)
     rows = np.flatnonzero(~drop)
     S = D1[rows][:, C]
-    R = -(D1[rows][:, gens] @ np.eye(len(gens)))
+    R = -D1[rows][:, gens].toarray()
     if S.shape[0] != S.shape[1]:  # pragma: no cover - a topology inconsistency
         raise EdgeFormError(f"tree-cotree system is {S.shape}, not square")
     Z[C] = sparse_factor(S, symmetric=False).solve(R)
-    del seen, uniq
     return Z
 
 
