@@ -18,3 +18,13 @@ from .operators import *  # noqa: F401,F403
 from .operators import __all__ as _operators_all
 
 __all__ = _frames_all + _gradients_all + _operators_all + _hodge_all + _laplacian_all
+
+# Part I §5–§6 (connection, holonomy, n-RoSy / polyvectors, trivial connections)
+from .connection import *  # noqa: F401,F403,E402
+from .connection import __all__ as _connection_all  # noqa: E402
+from .rosy import *  # noqa: F401,F403,E402
+from .rosy import __all__ as _rosy_all  # noqa: E402
+from .trivial import *  # noqa: F401,F403,E402
+from .trivial import __all__ as _trivial_all  # noqa: E402
+
+__all__ = __all__ + _connection_all + _rosy_all + _trivial_all

@@ -1,0 +1,226 @@
+"""Trivial connections (Crane et al. 2010) on the dual graph: face fields with prescribed
+singularities.
+
+Notes Part I §6 ("Optimizing smooth vector field with singularities"); DESIGN.md "Trivial
+connections". Conventions of :mod:`.connection` (dual edges ``L → R`` on interior edges in
+canonical order, ``d0ᵀ`` incidence ``C`` with ``+1`` at ``j``, ``−1`` at ``i``).
+
+Problem. Find the adjustment ``φ`` (one angle per dual edge, radians) of the Levi-Civita
+connection ``ρ`` such that the connection ``ρ + φ`` is flat except for the prescribed
+singularities:
+
+* every interior vertex ``v``: ``(C φ)_v = 2π k_v − κ_v`` (the adjusted holonomy around the
+  face loop is ``2π k_v`` with ``k_v ∈ (1/n)ℤ`` the prescribed index, 0 where none is given;
+  ``κ_v`` the angle defect);
+* every dual homology generator ``γ``: ``Zᵀ_γ (ρ + φ) = h_γ + 2π j_γ / n``, with the prescribed
+  generator holonomy ``h_γ`` (default 0) and the integer ``j_γ`` that makes ``|Zᵀ_γ φ|``
+  smallest;
+
+with the smallest ``‖φ‖`` — by default the plain ℓ2 norm ``Σ_e φ_e²`` of Crane et al. 2010,
+optionally the DEC norm ``Σ_e φ_e² / w_e`` (``w_e = |e|/|e*|``, :func:`.rosy.dual_edge_weights`),
+i.e. ``∫|φ/|e*||² dA``-like. The minimizer is ``φ = W⁻¹ Aᵀ (A W⁻¹ Aᵀ)⁻¹ b`` for the stacked
+constraint matrix ``A = [C_int; Zᵀ]``: one sparse Cholesky-type (SuperLU) solve.
+
+Solvability: on a closed mesh the vertex rows sum to zero, so ``Σ_v (2πk_v − κ_v) = 0``, i.e.
+``Σ_v k_v = χ`` (Poincaré–Hopf); one (redundant) vertex row is dropped. With boundary the fans
+of boundary vertices are open and unconstrained (the boundary absorbs the turning, free
+boundary in the sense of Crane et al. 2010 §6): the interior indices may then be anything and
+indices may not be prescribed at boundary vertices.
+
+The field is obtained by transporting a unit vector from a root face along a spanning tree of
+the dual graph with ``ρ + φ`` (angles from one sparse triangular solve ``D_T a = (ρ+φ)_T``).
+Its singularity index (measured with the Levi-Civita connection, :func:`.rosy.singularity_index`)
+equals ``k_v`` exactly whenever ``max_e |n φ_e| < π`` (then the deviation angle is ``nφ_e``);
+otherwise :class:`UnrepresentableSingularityError` is raised (unless ``check=False``); the
+returned :class:`TrivialConnection` records ``max |nφ|``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as sla
+
+from .connection import (dual_generators, dual_incidence, interior_edges,
+                         levi_civita_connection, vertex_incidence)
+from .frames import FaceFieldError, from_complex
+from .rosy import check_symmetry, dual_edge_weights
+
+__all__ = ["SingularityError", "IndexSumError", "UnrepresentableSingularityError", "TrivialConnection", "trivial_connection",
+           "trivial_connection_solve"]
+
+
+class SingularityError(FaceFieldError):
+    """Bad singularity specification: unknown vertex, boundary vertex, index not in (1/n)ℤ."""
+
+
+class IndexSumError(SingularityError):
+    """The prescribed indices do not sum to the Euler characteristic of a closed mesh."""
+
+    def __init__(self, message, total, chi):
+        self.total, self.chi = total, chi
+        super().__init__(message)
+
+
+class UnrepresentableSingularityError(SingularityError):
+    """The minimal adjustment turns the field by ``|nφ_e| ≥ π`` across some dual edge: a face
+    field cannot show that index there (the deviation angle is only known modulo 2π), e.g.
+    index 3/4 of a cross field at a valence-5 vertex needs a turn of 6π in the power
+    representation over 5 dual edges. ``edges`` holds the offending dual edges."""
+
+    def __init__(self, message, edges):
+        self.edges = np.asarray(edges, dtype=np.int64)
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class TrivialConnection:
+    """Result of :func:`trivial_connection_solve`.
+
+    adjustment : (nEi,) radians per dual edge (interior edges, canonical order).
+    angles : (nF,) radians, argument of the transported representative in each face frame.
+    field : (nF, 3) unit world vectors (representative vector of the n-direction field).
+    generator_holonomy : (k,) radians, ``Zᵀ(ρ + φ)`` after adjustment.
+    max_n_phi : ``max |n φ_e|`` (indices are exact if < π).
+    norm : "l2" or "dec".
+    """
+
+    adjustment: np.ndarray
+    angles: np.ndarray
+    field: np.ndarray
+    generator_holonomy: np.ndarray
+    max_n_phi: float
+    norm: str
+
+
+def _parse(mesh, singularities, n):
+    if not isinstance(singularities, dict):
+        raise SingularityError(f"singularities must be a dict {{vertex: index}}, got "
+                               f"{type(singularities).__name__}")
+    k = np.zeros(mesh.n_vertices, dtype=object)
+    k[:] = [Fraction(0)] * mesh.n_vertices
+    bv = np.asarray(mesh.is_boundary_vertex)
+    for v, idx in singularities.items():
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v < mesh.n_vertices:
+            raise SingularityError(f"vertex {v!r} is not a vertex index in [0, {mesh.n_vertices})")
+        if bv[v]:
+            raise SingularityError(f"vertex {v} is on the boundary; indices are prescribed at "
+                                   "interior vertices only (free boundary)")
+        try:
+            f = Fraction(idx)
+        except (TypeError, ValueError) as exc:
+            raise SingularityError(f"index {idx!r} at vertex {v} is not a rational number") from exc
+        if isinstance(idx, float) and Fraction(idx).limit_denominator(n) != f:
+            raise SingularityError(f"index {idx!r} at vertex {v} is not a multiple of 1/{n}")
+        if (f * n).denominator != 1:
+            raise SingularityError(f"index {f} at vertex {v} is not a multiple of 1/{n}")
+        k[int(v)] = f
+    total = sum(k, Fraction(0))
+    closed = mesh.n_boundary_loops == 0
+    if closed and total != mesh.euler_characteristic:
+        raise IndexSumError(f"the indices sum to {total}, but a closed mesh needs Σ index = χ = "
+                            f"{mesh.euler_characteristic} (Poincaré–Hopf)", total,
+                            mesh.euler_characteristic)
+    return k
+
+
+def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator_holonomy=None,
+                             norm: str = "l2", check: bool = True) -> TrivialConnection:
+    """Solve the trivial-connection problem of the module docstring and transport the field.
+
+    Parameters
+    ----------
+    singularities : dict {vertex: index}; index an int, Fraction or float multiple of 1/n.
+    n : symmetry order (1 = vector field, 4 = cross field).
+    generator_holonomy : (k,) radians for the generators of :func:`.connection.dual_generators`
+        (default zeros); matched modulo 2π/n.
+    norm : ``"l2"`` (Crane et al. 2010) or ``"dec"`` (``Σ φ²/w_e``).
+    check : raise :class:`UnrepresentableSingularityError` if ``max |nφ| ≥ π`` (then the
+        field's measured indices would differ from the prescribed ones).
+
+    Raises
+    ------
+    SingularityError, IndexSumError (closed mesh and Σ index ≠ χ),
+    UnrepresentableSingularityError, ValueError (bad n / norm).
+    """
+    n = check_symmetry(n)
+    if norm not in ("l2", "dec"):
+        raise ValueError(f"norm must be 'l2' or 'dec', got {norm!r}")
+    k = _parse(mesh, singularities, n)
+    rho = levi_civita_connection(mesh)
+    kappa = np.asarray(mesh.angle_defects)
+    C = vertex_incidence(mesh)
+    interior = np.flatnonzero(~np.asarray(mesh.is_boundary_vertex))
+    rows = interior
+    if mesh.n_boundary_loops == 0:
+        # per component, one vertex row is redundant (rows of a component sum to 0)
+        comp = np.asarray(mesh.vertex_components)
+        _, first = np.unique(comp, return_index=True)
+        rows = np.setdiff1d(interior, first)
+    kf = np.array([float(x) for x in k])
+    b_v = 2 * np.pi * kf[rows] - kappa[rows]
+    gens = dual_generators(mesh)
+    Z = gens.cycles
+    ng = Z.shape[1]
+    h = np.zeros(ng) if generator_holonomy is None else np.asarray(generator_holonomy, float)
+    if h.shape != (ng,):
+        raise ValueError(f"generator_holonomy must have shape ({ng},), got {h.shape}")
+    per = 2 * np.pi / n
+    if ng:
+        base = h - Z.T @ rho  # required Zᵀφ up to multiples of 2π/n
+        b_g = base - per * np.rint(base / per)
+    else:
+        b_g = np.zeros(0)
+    A = sps.vstack([C[rows], Z.T.tocsr()], format="csr")
+    b = np.concatenate([b_v, b_g])
+    winv = dual_edge_weights(mesh) if norm == "dec" else np.ones(A.shape[1])
+    Wi = sps.csr_matrix((winv, np.arange(len(winv)), np.arange(len(winv) + 1)),
+                        shape=(len(winv), len(winv)))
+    S = (A @ Wi @ A.T).tocsc()
+    lu = sla.splu(S, permc_spec="MMD_AT_PLUS_A")
+    phi = Wi @ (A.T @ lu.solve(b))
+    # transport along the dual spanning tree: D_T a = (ρ + φ)_T with a_root = 0
+    D = dual_incidence(mesh)
+    tree = np.flatnonzero(gens.dual_tree)
+    keep = np.ones(mesh.n_faces, bool)
+    keep[gens.roots] = False
+    T = D[tree][:, np.flatnonzero(keep)].tocsc()
+    ang = np.zeros(mesh.n_faces)
+    ang[keep] = sla.splu(T, permc_spec="COLAMD").solve((rho + phi)[tree])
+    field = from_complex(mesh, np.exp(1j * ang))
+    bad = np.flatnonzero(np.abs(n * phi) >= np.pi * (1 - 1e-9))
+    if len(bad) and check:
+        raise UnrepresentableSingularityError(
+            f"the minimal adjustment turns the {n}-field by |nφ| ≥ π on {len(bad)} dual edges "
+            f"(max {np.abs(n * phi).max():.3f} rad, e.g. dual edge {bad[0]}): the prescribed "
+            "indices are not representable on this mesh (refine it, or spread the index over "
+            "several vertices); pass check=False to get the connection anyway", bad)
+    return TrivialConnection(phi, ang, field, Z.T @ (rho + phi) if ng else np.zeros(0),
+                             float(np.abs(n * phi).max(initial=0.0)), norm)
+
+
+def trivial_connection(mesh, singularities: dict, n: int = 1, **kw):
+    """Face field with exactly the prescribed singularities, by a trivial connection
+    (Crane et al. 2010; notes Part I §6). See the module docstring.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    singularities : dict {vertex: index}, indices multiples of ``1/n`` summing to ``χ`` on a
+        closed mesh (:class:`IndexSumError` otherwise); interior vertices only.
+    n : int ≥ 1; keywords ``generator_holonomy`` and ``norm`` as in
+        :func:`trivial_connection_solve`.
+
+    Returns
+    -------
+    (field, adjustment): ``field`` (nF, 3) unit world vectors, the representative vector of the
+    n-direction field, parallel for ``ρ + φ``; ``adjustment`` (nEi,) float64 radians, the angle
+    ``φ_e`` added to the Levi-Civita connection on each dual edge (one per **interior** edge, in
+    canonical edge order, i.e. ``mesh.edges[refimpl.face.interior_edges(mesh)]``; oriented from
+    ``edge_faces[e, 0]`` to ``edge_faces[e, 1]``), minimal in the ℓ2 norm by default.
+    """
+    r = trivial_connection_solve(mesh, singularities, n, **kw)
+    return r.field, r.adjustment
