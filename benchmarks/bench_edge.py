@@ -1,0 +1,145 @@
+"""Edge-based (DEC) operators of notes Part II at scale, beside gpytoolbox's ``dec_*``:
+d0, d1, the stars, the 1-form Hodge Laplacian M (Eq. 17), the Hodge decomposition (Eq. 19),
+and the Fisher et al. design re-solve after one constraint change vs a refactorization.
+
+    python benchmarks/bench_edge.py [--level 8] [--decomp-level 8] [--design-points 50002]
+                                    [--repeat 3] [--json out.json]
+
+Level 8 of the icosphere has 1,310,720 faces. Each operator is timed on a fresh
+``TriMesh`` built from the same arrays (so cached geometry is recomputed), excluding the
+validation in the constructor ("op") and including it ("op+mesh"); gpytoolbox receives the
+arrays and builds its own half-edge map each call, as its API does. Answers are compared
+(sign/order-mapped through the verification adapter) before anything is timed. The design
+problem runs on a Delaunay sphere with ``--design-points`` vertices (50002 -> 100k faces).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+
+import refimpl
+from refimpl import edge as E
+from refimpl import families
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", type=int, default=8)
+    ap.add_argument("--decomp-level", type=int, default=8)
+    ap.add_argument("--design-points", type=int, default=50002)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--no-gpytoolbox", action="store_true")
+    args = ap.parse_args(argv)
+    out = {"machine": platform.platform(), "python": platform.python_version()}
+
+    m0 = families.icosphere(args.level)
+    V, F = np.array(m0.V), np.array(m0.F)
+    del m0
+    out["n_faces"] = int(F.shape[0])
+    fresh = lambda: refimpl.TriMesh(V, F)  # noqa: E731
+    t_mesh = best_of(fresh, args.repeat)
+    out["trimesh_seconds"] = t_mesh
+
+    gp = None
+    if not args.no_gpytoolbox:
+        try:
+            import gpytoolbox as gp
+
+            from verification.adapters.gpytoolbox_adapter import GpytoolboxAdapter
+        except ImportError:
+            gp = None
+    ops = {
+        "d0": (E.d0, lambda: gp.dec_d0(F)),
+        "d1": (E.d1, lambda: gp.dec_d1(F)),
+        "star0[barycentric]": (lambda m: E.star0(m, "barycentric"), lambda: gp.dec_h0(V, F)),
+        "star1": (E.star1, lambda: gp.dec_h1(V, F)),
+        "star2": (E.star2, lambda: gp.dec_h2(V, F)),
+        "star0[circumcentric]": (E.star0, None),
+        "hodge_laplacian_1": (E.hodge_laplacian_1, None),
+    }
+    if gp is not None:  # correctness first, through the adapter's sign/order maps
+        ad = GpytoolboxAdapter()
+        m = fresh()
+        check = {"d0": ad.dec_d0(V, F) - E.d0(m), "d1": ad.dec_d1(V, F) - E.d1(m),
+                 "star0[barycentric]": ad.dec_star0(V, F, "barycentric") - E.star0(m, "barycentric"),
+                 "star1": ad.dec_star1(V, F, "circumcentric") - E.star1(m),
+                 "star2": ad.dec_star2(V, F) - E.star2(m)}
+        out["parity_max_rel"] = {k: float(abs(D).max()) / max(float(abs(ref).max()), 1e-300)
+                                 for (k, D), ref in zip(check.items(),
+                                                        (E.d0(m), E.d1(m), E.star0(m, "barycentric"),
+                                                         E.star1(m), E.star2(m)))}
+        del m, check
+    rows = {}
+    for name, (ours, theirs) in ops.items():
+        def op_only():
+            m = fresh()
+            t = time.perf_counter()
+            ours(m)
+            return time.perf_counter() - t
+
+        t_op = min(op_only() for _ in range(args.repeat))
+        row = {"refimpl_op": t_op, "refimpl_op_plus_mesh": t_op + t_mesh}
+        if gp is not None and theirs is not None:
+            row["gpytoolbox"] = best_of(theirs, args.repeat)
+            row["ratio_op"] = t_op / row["gpytoolbox"]
+            row["ratio_op_plus_mesh"] = (t_op + t_mesh) / row["gpytoolbox"]
+        rows[name] = row
+        print(name, {k: round(v, 4) for k, v in row.items()})
+    out["operators"] = rows
+
+    # Hodge decomposition
+    md = fresh() if args.decomp_level == args.level else families.icosphere(args.decomp_level)
+    rng = np.random.default_rng(0)
+    c = rng.normal(size=md.n_edges)
+    t = time.perf_counter()
+    dec = E.hodge_decomposition(md, c)
+    t_dec = time.perf_counter() - t
+    resid = float(np.abs(dec.exact + dec.coexact + dec.harmonic - c).max())
+    out["decomposition"] = {"n_faces": md.n_faces, "seconds": t_dec,
+                            "max_harmonic": float(np.abs(dec.harmonic).max()),
+                            "reconstruction_residual": resid}
+    print("decomposition", out["decomposition"])
+    del md, dec
+
+    # design: one constraint change, Woodbury re-solve vs refactorization
+    ms = families.delaunay_sphere(args.design_points, seed=0)
+    s = np.zeros(ms.n_vertices)
+    s[0] = -1.0
+    base = E.vector_constraints(ms, [10], [[1.0, 0.0, 0.0]])
+    t = time.perf_counter()
+    D = E.design(ms, s=s, constraints=base)
+    t_first = time.perf_counter() - t
+    change = E.vector_constraints(ms, [ms.n_faces // 2], [[0.0, 1.0, 0.0]])
+    t_resolve = best_of(lambda: D.resolve(add=change), args.repeat)
+    t = time.perf_counter()
+    full = E.design(ms, s=s, constraints=base + change)
+    t_refactor = time.perf_counter() - t
+    diff = float(np.abs(D.resolve(add=change) - full.c).max() / np.abs(full.c).max())
+    out["design"] = {"n_faces": ms.n_faces, "first_solve": t_first,
+                     "factor_seconds": D.factor_seconds, "resolve_seconds": t_resolve,
+                     "refactor_seconds": t_refactor, "speedup": t_refactor / t_resolve,
+                     "rel_difference": diff, "changed_rows": len(change)}
+    print("design", out["design"])
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=1)
+    return out
+
+
+if __name__ == "__main__":
+    main()
