@@ -32,7 +32,7 @@
 # Everything below is written in the *component* convention: a transition or a
 # transport is the complex number that multiplies the coordinates of a vector.
 # The notes write the same angles as rotations of the *frames*, hence with the
-# opposite sign; `chapters/errata.md` (E6) records the translation.
+# opposite sign; `chapters/errata.md` (E14) records the translation.
 #
 # `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) skips every cell that
 # does not feed the emitter.
@@ -257,10 +257,23 @@ def cov_coeffs(a):
     return unit(a) - sp.I * W * phi[a] * whitney((a + 1) % 3, (a + 2) % 3)
 
 
-def reference_integral(expr):
-    """∫ over the reference triangle (s, t ≥ 0, s + t ≤ 1), s first."""
-    inner = sp.integrate(sp.expand(expr), (s, 0, 1 - t))
-    return sp.integrate(sp.expand(inner), (t, 0, 1))
+def reference_integral(expr, oscillating=False):
+    """∫ over the reference triangle (s, t ≥ 0, s + t ≤ 1) of a polynomial in (s, t) —
+    times exp(iΩt) if ``oscillating``. Exact, by monomials: ∫ s^a t^b = a! b! / (a+b+2)!,
+    and for the oscillating case ∫_0^{1-t} s^a ds = (1-t)^(a+1)/(a+1) followed by
+    I_k = ∫_0^1 t^k e^{iΩt} dt = (e^{iΩ} − k I_{k−1}) / (iΩ), I_0 = (e^{iΩ} − 1)/(iΩ)
+    (integration by parts; much faster than sp.integrate on these long polynomials)."""
+    poly = sp.Poly(sp.expand(expr), s, t)
+    if not oscillating:
+        return sp.expand(sum(c * sp.factorial(a) * sp.factorial(b) / sp.factorial(a + b + 2)
+                             for (a, b), c in poly.terms()))
+    in_t = sp.Poly(sp.expand(sum(c * (1 - t) ** (a + 1) / (a + 1) * t**b
+                                 for (a, b), c in poly.terms())), t)
+    E1 = sp.exp(sp.I * W)
+    moments = [(E1 - 1) / (sp.I * W)]
+    for k in range(1, in_t.degree() + 1):
+        moments.append((E1 - k * moments[-1]) / (sp.I * W))
+    return sum(c * moments[k] for (k,), c in in_t.terms())
 
 
 # the phase of the pair (0, 1) after removing a_1 − a_0 = Ω/3 − ρ_01 is exp(i Ω φ_2)
@@ -268,10 +281,8 @@ assert sp.expand(g[1] - g[0] + W / 3 - W * phi[2]) == 0
 mass_density_01 = 2 * A_sym * phi[0] * phi[1]          # dA = 2|t| ds dt
 stiff_density_01 = 2 * sp.expand((cov_coeffs(0).conjugate().T * Q * cov_coeffs(1))[0])
 stiff_density_00 = 2 * sp.expand((cov_coeffs(0).conjugate().T * Q * cov_coeffs(0))[0])
-expo = sp.exp(sp.I * W * t)
-
-Y_mass_01 = sp.simplify(reference_integral(mass_density_01 * expo))
-Y_stiff_01 = sp.collect(sp.expand(reference_integral(stiff_density_01 * expo)), cot)
+Y_mass_01 = sp.simplify(reference_integral(mass_density_01, oscillating=True))
+Y_stiff_01 = sp.collect(sp.expand(reference_integral(stiff_density_01, oscillating=True)), cot)
 Y_stiff_00 = sp.expand(reference_integral(stiff_density_00))
 F_end = sp.simplify(Y_stiff_01.coeff(cot[0]))   # weight of the cotangents at the edge's ends
 F_mid = sp.simplify(Y_stiff_01.coeff(cot[2]))   # weight of the cotangent opposite the edge
@@ -305,10 +316,25 @@ m_series = sp.expand(reference_integral(mass_density_01 * taylor) / A_sym)
 stiff_series = sp.collect(sp.expand(reference_integral(stiff_density_01 * taylor)), cot)
 F_end_series = sp.expand(stiff_series.coeff(cot[0]))
 F_mid_series = sp.expand(stiff_series.coeff(cot[2]))
-# the series are the Taylor polynomials of the closed forms (checked to a low order: cheap)
+
+
+def taylor_coefficients(closed, order):
+    """First ``order`` Taylor coefficients in Ω of a closed form N(Ω, e^{iΩ}) / (c Ω^m):
+    replace e^{iΩ} by enough of its series and divide the numerator by the monomial."""
+    num, den = sp.fraction(sp.together(closed))
+    den = sp.Poly(den, W)
+    assert len(den.terms()) == 1, "denominator must be a monomial c·Ω^m"
+    (m,), c0 = den.terms()[0]
+    e_series = sum((sp.I * W) ** q / sp.factorial(q) for q in range(order + m + 1))
+    num = sp.Poly(sp.expand(num.subs(sp.exp(sp.I * W), e_series)), W)
+    assert all(num.coeff_monomial(W**j) == 0 for j in range(m)), "closed form is singular at 0"
+    return [sp.nsimplify(num.coeff_monomial(W ** (j + m)) / c0) for j in range(order)]
+
+
+# the series are the Taylor polynomials of the closed forms (checked to order 8)
 for closed, series in ((m_off, m_series), (F_end, F_end_series), (F_mid, F_mid_series)):
-    low = sp.series(closed, W, 0, 5).removeO()
-    assert sp.expand(low - sum(series.coeff(W, q) * W**q for q in range(5))) == 0
+    low = taylor_coefficients(closed, 8)
+    assert all(sp.expand(low[q] - series.coeff(W, q)) == 0 for q in range(8))
 assert m_series.subs(W, 0) == sp.Rational(1, 12)
 assert F_end_series.subs(W, 0) == 0 and F_mid_series.subs(W, 0) == -sp.Rational(1, 2)
 (m_series.coeff(W, 1), F_end_series.coeff(W, 1), F_mid_series.coeff(W, 1))
@@ -395,3 +421,278 @@ result = emit.publish(
 )
 print(("wrote " if result.written else "checked ") + str(result.path),
       "" if result.written else f"(up to date: {result.up_to_date})")
+
+# %% [markdown]
+# Two more facts from the derivation, checked here because they justify how the
+# code is organized: the element integrals **do not depend on how the curvature
+# is spread inside the face** (only on `K_t = Σ τ`, as §3.3 says), and the phase
+# between two corners collapses to `exp(−i ρ_ij) exp(i K φ_k)`.
+
+# %%
+for a in range(3):
+    b, c = (a + 1) % 3, (a + 2) % 3
+    # transition difference a_b − a_a = τ_(a→b) − ρ_ab, with τ_(a→b) opposite corner c
+    rel = sp.expand(ray[b] - ray[a] + tau[c])
+    assert sp.expand(rel - K_sym * phi[c]) == 0
+print("phase of (a, a+1): exp(−iρ) · exp(i K φ_(a+2)) for every τ")
+
+# %% [markdown]
+# ## 4. The sphere spectrum (§4.3, DESIGN.md)
+#
+# On the unit sphere the Bochner Laplacian of the n-th power of the tangent
+# bundle has eigenvalues `l(l+1) − n²` for `l ≥ n`, each with complex
+# multiplicity `2l+1`; the smoothest n-direction field therefore has
+# eigenvalue `n`. We solve `A u = λ M u` on icospheres and fit the rate of
+# the relative error of each cluster mean against the mean edge length.
+
+# %%
+if DEMO:
+    import scipy.sparse.linalg as sla
+
+    def clusters(m, n, lmax, lumped=False, mass=None):
+        A = vertex.connection_laplacian(m, n)
+        M = vertex.mass_matrix(m, n, lumped=lumped) if mass is None else mass
+        ls = range(n, lmax + 1)
+        k = sum(2 * l + 1 for l in ls)
+        v0 = np.random.default_rng(0).standard_normal(m.n_vertices).astype(complex)
+        w = np.sort(sla.eigsh(A.tocsc(), k=min(k + 2 * lmax + 3, m.n_vertices - 2), M=M.tocsc(),
+                              sigma=-1.0, v0=v0, return_eigenvectors=False).real)[:k]
+        out, i = [], 0
+        for l in ls:
+            out.append(w[i:i + 2 * l + 1].mean())
+            i += 2 * l + 1
+        return np.array(out)
+
+    LEVELS = (1, 2, 3, 4)
+    for n in (1, 2, 4):
+        ex = np.array([l * (l + 1) - n * n for l in range(n, n + 3)], float)
+        hs, rows = [], []
+        for L in LEVELS:
+            m = families.icosphere(L)
+            hs.append(m.mean_edge_length)
+            rows.append(clusters(m, n, n + 2))
+        err = np.abs(np.array(rows) - ex) / ex
+        rates = [np.polyfit(np.log(hs), np.log(err[:, j]), 1)[0] for j in range(3)]
+        print(f"n = {n}: exact {ex}")
+        for L, h, r in zip(LEVELS, hs, rows):
+            print(f"   level {L}  h = {h:.4f}  λ̄ = {np.round(r, 5)}")
+        print("   fitted rates:", np.round(rates, 3))
+
+# %% [markdown]
+# The rates are 2 for every cluster and every n. The warning of DESIGN.md is
+# easy to reproduce: with the plain real P1 mass (no transport phase) the same
+# Laplacian gives a smallest eigenvalue that does not converge to `n`.
+
+# %%
+if DEMO:
+    m = families.icosphere(4)
+    wrong = refimpl.mass_matrix(m, "galerkin").astype(complex)
+    print("n = 1, icosphere(4): λ_min with phase-carrying mass",
+          round(clusters(m, 1, 1)[0], 5), "; with the plain P1 mass",
+          round(clusters(m, 1, 1, mass=wrong)[0], 5),
+          "; lumped", round(clusters(m, 1, 1, lumped=True)[0], 5))
+
+# %% [markdown]
+# ## 5. Continuity of Ψ versus the interpolation of Zhang et al. (§1.2–1.3, §2.3)
+#
+# `edge_jump` expresses the field at points of every interior edge from both
+# faces in the edge's frame. For Ψ the jump is round-off. Unfolding one face
+# onto the other (the "hinge" comparison of world vectors) shows a jump of the
+# order of the face curvature instead: the simplicial connection is a different
+# connection than the unfolding, and it converges to the same Levi-Civita
+# limit. Zhang et al.'s interpolation (Eq. 22–24) is the opposite: it agrees
+# across edges after unfolding, but near a curved vertex it has no limit —
+# inside one face the two edges of a corner lead to vectors that differ by
+# `|r_v − 1| α`, so its covariant derivative grows like 1/distance.
+
+# %%
+if DEMO:
+    from refimpl.vertex import basis
+
+    for L in (1, 2, 3):
+        m = families.icosphere(L)
+        u, _ = vertex.smoothest_field(m, 1)
+        j = basis.edge_jump(m, u, 1)
+        z = basis.corner_limit_spread(m, u, method="zhang").max()
+        p = basis.corner_limit_spread(m, u, method="psi").max()
+        print(f"icosphere({L}): Ψ jump (connection) {j['connection']:.1e}, Ψ jump (hinge)"
+              f" {j['hinge']:.2e}; corner-limit spread: Zhang {z:.2e} rad, Ψ {p:.1e} rad")
+
+# %% [markdown]
+# ## 6. First-order operators and the energies of Eq. 5–6
+#
+# `basis.derivative_parts` returns div, curl, the reflected parts and the
+# complex `∂u`, `∂̄u` inside every face. On a closed surface the integration by
+# parts of the primer (Eq. 6) holds *exactly* for the discrete field — the
+# boundary terms of neighbouring faces cancel because Ψ is continuous in the
+# connection's sense — and it fixes the sign that errata E4 left open (E18):
+# `E_A − E_H = +∫ κ |u|²`, `κ` the curvature density `n K_t / |t|` of the bundle.
+
+# %%
+if DEMO:
+    m = families.delaunay_sphere(400, seed=1)
+    for n in (1, 2, 4):
+        u, lam = vertex.smoothest_field(m, n)
+        E = basis.energies(m, u, n, order=9)
+        print(f"n = {n}: E_D = {E['dirichlet']:.6f} = ½(E_A + E_H) = "
+              f"{0.5 * (E['antiholomorphic'] + E['holomorphic']):.6f};  E_A − E_H = "
+              f"{E['antiholomorphic'] - E['holomorphic']:.6f},  ∫κ|u|² = {E['curvature']:.6f}")
+
+# %% [markdown]
+# ## 7. Singularities, strokes and the eigen-design of §4 (Figs. 14–15)
+#
+# `singularity_index` measures, per face, how far the field turns against the
+# transport around the face, plus the face's curvature: a multiple of `1/n`.
+# Interior edges cancel between neighbours, so the indices of any field that
+# vanishes at no vertex sum to χ (Poincaré–Hopf). `design` prescribes
+# singularities by moving the curvature of the connection into the chosen
+# faces (a trivial-connection adjustment, see `refimpl/vertex/design.py`) and
+# aligns to strokes with a soft penalty; the four situations of Fig. 15:
+
+# %%
+if DEMO:
+    from fractions import Fraction
+
+    import scipy.sparse as sps
+    import scipy.sparse.csgraph as csg
+
+    from refimpl import TriMesh
+    from pathlib import Path
+
+    def near_face(m, p):
+        return int(np.argmax(m.V[m.F].mean(axis=1) @ (np.asarray(p) / np.linalg.norm(p))))
+
+    def vertex_path(m, a, b):
+        G = sps.csr_matrix((m.edge_lengths, (m.edges[:, 0], m.edges[:, 1])), shape=(m.n_vertices,) * 2)
+        _, pred = csg.dijkstra(G + G.T, indices=a, return_predecessors=True)
+        p = [b]
+        while p[-1] != a:
+            p.append(pred[p[-1]])
+        return np.array(p[::-1])
+
+    def summary(m, u, n):
+        idx = vertex.singularity_index(m, u, n)
+        nz = [x for x in idx if x != 0]
+        return f"{len(nz)} singular faces, indices {sorted(set(nz))}, Σ = {sum(nz, Fraction(0))}"
+
+    S = families.icosphere(4)
+    stroke = [vertex_path(S, int(np.argmax(S.V @ [1, 0, 0.3])), int(np.argmax(S.V @ [0, 1, -0.3])))]
+    sing = {near_face(S, (0, 0, 1)): 1, near_face(S, (0, 0, -1)): 1,
+            near_face(S, (1, 0, 0)): 1, near_face(S, (-1, 0, 0)): -1}
+    cases = {
+        "a smoothest": vertex.design(S, 1),
+        "b stroke": vertex.design(S, 1, strokes=stroke),
+        "c singularities": vertex.design(S, 1, singularities=sing),
+        "d both": vertex.design(S, 1, strokes=stroke, singularities=sing),
+    }
+    for name, u in cases.items():
+        err = np.degrees(vertex.stroke_alignment_error(S, u, 1, stroke))
+        print(f"Fig. 15 {name:16s}: {summary(S, u, 1)}; stroke alignment max {err.max():.2f}°")
+
+# %% [markdown]
+# Fig. 14 rotates a saddle without moving it: with the singularities fixed,
+# multiplying the field by one phase turns the orientation of all of them
+# (`rotation=`); their positions and indices do not change. For a 2-field the
+# same −1/2 singularity (a trisector) is prescribed in the power representation.
+
+# %%
+if DEMO:
+    sing2 = {near_face(S, p): Fraction(1, 2) for p in [(1, 1, 1), (-1, -1, 1), (1, -1, -1)]}
+    sing2.update({near_face(S, (-1, 1, -1)): Fraction(1, 2), near_face(S, (0, 0, 1)): Fraction(1, 2),
+                  near_face(S, (0, 0, -1)): Fraction(-1, 2)})
+    for rot in (0.0, 0.6):
+        u2 = vertex.design(S, 2, singularities=sing2, rotation=rot)
+        print(f"2-field, rotation {rot}: {summary(S, u2, 2)}")
+
+# %% [markdown]
+# ### Smoothest 1-, 2-, 4- and 6-direction fields on shared meshes
+
+# %%
+if DEMO:
+    here = globals().get("__file__")
+    MESHES = Path(here).resolve().parents[2] / "shared" / "meshes" if here else Path("../shared/meshes")
+    smooth = {}
+    for name in ("spot.obj", "kitten.obj", "eight.off"):
+        if not (MESHES / name).exists():
+            continue
+        m = TriMesh.from_file(MESHES / name)
+        for n in (1, 2, 4, 6):
+            u, lam = vertex.smoothest_field(m, n)
+            smooth[name, n] = (m, u)
+            print(f"{name:11s} χ = {m.euler_characteristic:+d}  n = {n}:  λ = {lam:.5g};  {summary(m, u, n)}")
+
+# %% [markdown]
+# ### Pictures
+#
+# Arrows at the vertices (all n directions of an n-field), drawn off screen with
+# pyvista into `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only
+# mode, like every demonstration cell.
+
+# %%
+if DEMO:
+    import os
+
+    try:
+        import pyvista as pv
+    except ImportError:  # pragma: no cover
+        pv = None
+    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
+
+    def directions_world(m, u, n):
+        """The n unit directions of a power-represented n-field at each vertex (world)."""
+        base = np.angle(u) / n
+        return [vertex.vertex_to_world(m, np.exp(1j * (base + 2 * np.pi * q / n)))
+                for q in range(n)]
+
+    def draw(m, fields, titles, path, every=1):
+        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
+        surf = pv.PolyData(np.array(m.V), faces_pv)
+        pick = np.arange(0, m.n_vertices, every)
+        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(360 * len(fields), 380))
+        h = m.mean_edge_length
+        for k, ((u, n), ttl) in enumerate(zip(fields, titles)):
+            p.subplot(0, k)
+            p.add_mesh(surf, color="white")
+            for d in directions_world(m, u, n):
+                pts = pv.PolyData(np.array(m.V)[pick])
+                pts["v"] = d[pick]
+                p.add_mesh(pts.glyph(orient="v", scale=False, factor=1.2 * h), color="crimson")
+            p.add_text(ttl, font_size=9)
+        p.screenshot(str(path))
+        p.close()
+        return path
+
+    if pv is not None:
+        pv.OFF_SCREEN = True
+        FIG.mkdir(parents=True, exist_ok=True)
+        S2 = families.icosphere(3)
+        st2 = [vertex_path(S2, int(np.argmax(S2.V @ [1, 0, 0.3])), int(np.argmax(S2.V @ [0, 1, -0.3])))]
+        sg2 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1,
+               near_face(S2, (1, 0, 0)): 1, near_face(S2, (-1, 0, 0)): -1}
+        print(draw(S2, [(vertex.design(S2, 1), 1), (vertex.design(S2, 1, strokes=st2), 1),
+                        (vertex.design(S2, 1, singularities=sg2), 1),
+                        (vertex.design(S2, 1, strokes=st2, singularities=sg2), 1)],
+                   ["a smoothest", "b stroke", "c singularities", "d both"], FIG / "03_fig15.png"))
+        if ("spot.obj", 1) in smooth:
+            m = smooth["spot.obj", 1][0]
+            print(draw(m, [(smooth["spot.obj", n][1], n) for n in (1, 2, 4, 6)],
+                       [f"spot, n = {n}" for n in (1, 2, 4, 6)], FIG / "03_spot_smoothest.png", every=3))
+
+# %% [markdown]
+# ## 8. What the vertex representation buys, measured
+#
+# * **Continuity**: Ψ is continuous across every edge to round-off (§5 above)
+#   and has one value per vertex; the covariant derivative is finite everywhere
+#   and given in closed form per face. The naive parallel-transport
+#   interpolation has direction jumps of `|r_v − 1| α` at curved vertices.
+# * **Accuracy**: the Bochner spectrum converges at rate 2 for n = 1, 2, 4,
+#   with the Galerkin (phase-carrying) mass and with the lumped mass.
+# * **n-fields for free**: the n-th power only multiplies angles by n.
+# * **Exact topology control**: singularity indices are integers / n by
+#   construction and satisfy Poincaré–Hopf exactly; prescribed singularities are
+#   reproduced exactly on genus 0.
+# * **Costs**: a frame per vertex (and, for evaluation, per face), transition
+#   angles and a per-face curvature must be stored; there is no Hodge
+#   decomposition in this representation (notes §5); on genus > 0 the
+#   trivial-connection adjustment used by `design` does not control the holonomy
+#   around handles, so extra singularity pairs can appear there.

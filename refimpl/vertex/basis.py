@@ -132,7 +132,7 @@ def derivative_parts(mesh, field, n: int, faces, bary, frame_rotation=None) -> d
       primer's convention: the rotation field has curl +2): frame independent for ``n = 1``;
     * ``div_reflected = div(F u) = Re D1 − Im D2``, ``curl_reflected = curl(F u) =
       −(Im D1 + Re D2)`` with ``F`` the reflection of the face frame (frame dependent). The
-      notes' §3.1 list prints both curls clockwise (errata E8);
+      notes' §3.1 list prints both curls clockwise (errata E17);
     * ``dz = ½(D1 − i D2)`` and ``dzbar = ½(D1 + i D2)``, so ``∇_w u = dz·w + dzbar·w̄`` for
       ``w`` a face-frame complex direction; ``div + i curl = 2 dz`` and
       ``div_reflected + i curl_reflected = 2 conj(dzbar)``. Under a rotation of the face frame
@@ -182,7 +182,7 @@ def energies(mesh, field, n: int = 1, order: int = 10) -> dict:
     * ``mass`` ``∫ |u|²``.
 
     Eq. 6 on a closed mesh (no boundary term) reads ``E_A − E_H = ± curvature``; chapter 03 and
-    ``tests/test_vertex_basis.py`` establish the sign (errata E9).
+    ``tests/test_vertex_basis.py`` establish the sign: plus (errata E18).
     """
     faces, bary, w = quadrature_points(mesh, order)
     D = covariant_derivative(mesh, field, n, faces, bary)

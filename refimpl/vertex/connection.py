@@ -18,7 +18,7 @@ Conventions (chapter ``chapters/03_vertex_based.py`` §1–2; they are frozen by
   edge by the multiplication ``z_j = exp(i ρ_ij) z_i``, ``ρ_ij = θ_ji + π − θ_ij`` (the vector
   keeps its angle to the edge; Levi-Civita in the polar maps). ``ρ_ji = −ρ_ij``.
   *Sign versus the notes:* §2.2 and §2.3 write transition angles as rotations of the *frames*
-  (``Φ = e_t exp[−i(ρ + ∫ω)]``), so the notes' angles are the negatives of ours; see errata.
+  (``Φ = e_t exp[−i(ρ + ∫ω)]``), so the notes' angles are the negatives of ours; errata E14.
 * **Curvature.** The holonomy of the loop ``i → j → k → i`` around a counter-clockwise face
   ``t = (i, j, k)`` is ``exp(i(ρ_ij + ρ_jk + ρ_ki))``; its exact real lift is
   ``K_t = Σ_{v ∈ t} (r_v − 1) α_v,t`` (radians). For an interior vertex the lifts of its faces
@@ -27,9 +27,9 @@ Conventions (chapter ``chapters/03_vertex_based.py`` §1–2; they are frozen by
   ``Σ_t K_t = Σ_{v interior} κ_v = 2πχ − Σ_{v boundary} (π − Σ_t α_v,t)``
   (Gauss–Bonnet; on a closed mesh ``Σ_t K_t = 2πχ``).
 
-Boundary decision: rescaling a boundary fan to the half-plane (``r_v = π/Σα``) would put the
-boundary's geodesic curvature into the faces as if it were Gaussian curvature; a flat disk would
-then have no parallel field. With ``r_v = 1`` a flat domain has ``K_t = 0`` and constant fields
+Boundary decision (errata E19): rescaling a boundary fan to the half-plane (``r_v = π/Σα``)
+would put the boundary's geodesic curvature into the faces as if it were Gaussian curvature; a
+flat disk would then have no parallel field. With ``r_v = 1`` a flat domain has ``K_t = 0`` and constant fields
 are parallel (zero Dirichlet energy, natural boundary conditions).
 """
 
