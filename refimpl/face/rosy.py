@@ -199,8 +199,8 @@ def deviation_angles(mesh, field, n: int, adjustment=None) -> np.ndarray:
 def rosy_matching(mesh, field, n: int) -> np.ndarray:
     """(nEi,) int64 in ``[0, n)``: the matching (period jump) across each dual edge — the ``m``
     such that the transported representative ``exp(iρ_e) z_L`` turned by ``2πm/n`` is the
-    representative of ``R`` nearest to ``z_R`` (so it maps vector ``k`` of ``L`` to vector
-    ``k + m mod n`` of ``R``)."""
+    representative of ``R`` nearest to ``z_R``. Vector ``k`` of ``L`` (``z_L e^{2πik/n}``) is then
+    matched to vector ``k − m mod n`` of ``R`` (:func:`polyvector_matching` gives that shift)."""
     n = check_symmetry(n)
     z = _complex_field(mesh, field)
     ef = np.asarray(mesh.edge_faces)[interior_edges(mesh)]
@@ -346,6 +346,14 @@ def nfield_energy(mesh, n: int, *, weights="dec", adjustment=None) -> sps.csr_ma
     return (D.conj().T @ W @ D).tocsr()
 
 
+def _shift_invert(A, M, sigma):
+    """``(A − σM)⁻¹`` as a LinearOperator from one SuperLU factorization in symmetric mode with
+    a minimum-degree ordering of AᵀA+A (5–10x less fill than eigsh's default COLAMD here)."""
+    lu = sla.splu((A - sigma * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+    return sla.LinearOperator(A.shape, matvec=lu.solve, dtype=np.complex128)
+
+
 def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: bool = False):
     """The smoothest face-based n-direction field (Knöppel et al. 2013, face version; notes §6
     "Optimizing smooth vector fields"): the eigenvector of the smallest generalized eigenvalue of
@@ -374,7 +382,8 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
     sigma = -1.0 / float(area.sum())
     v0 = np.random.default_rng(0).standard_normal(nF).astype(np.complex128)
     kk = min(max(k + 2, 6), nF - 2)
-    lam, X = sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, tol=1e-12)
+    lam, X = sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, tol=1e-12,
+                       OPinv=_shift_invert(A, M, sigma))
     order = np.argsort(lam)[:k]
     lam, X = lam[order], X[:, order]
     if return_all:
@@ -414,9 +423,11 @@ def nfield_spectrum(mesh, n: int, k: int, *, weights="dec") -> np.ndarray:
     if kk >= nF - 1:
         raise ValueError(f"mesh too small ({nF} faces) for {k} eigenvalues")
     counts = []
+    sigma = -1.0 / area.sum()
+    opinv = _shift_invert(A, M, sigma)
     for attempt, f in enumerate((2, 3, 4)):
         v0 = np.random.default_rng(attempt).standard_normal(nF).astype(np.complex128)
-        lam = np.sort(sla.eigsh(A, k=kk, M=M, sigma=-1.0 / area.sum(), which="LM", v0=v0,
+        lam = np.sort(sla.eigsh(A, k=kk, M=M, sigma=sigma, which="LM", v0=v0, OPinv=opinv,
                                 tol=1e-12, ncv=min(nF - 1, f * kk + 1),
                                 return_eigenvectors=False))
         tau = 0.5 * (lam[k - 1] + lam[k])
