@@ -234,3 +234,54 @@ def test_smoothest_field_normalization_and_errors():
         vertex.mass_matrix(m, -1)
     with pytest.raises(ValueError):
         vertex.smoothest_field(m, 1, k=0)
+
+
+@pytest.fixture(scope="module")
+def chapter03():
+    import runpy
+    from pathlib import Path
+
+    from refimpl.codegen import emit
+    mp = pytest.MonkeyPatch()
+    mp.setenv(emit.CODEGEN_ONLY_ENV, "1")
+    mp.delenv(emit.GENERATED_DIR_ENV, raising=False)
+    try:
+        yield runpy.run_path(str(Path(__file__).resolve().parents[1] / "chapters" / "03_vertex_based.py"),
+                             run_name="chapter03")
+    finally:
+        mp.undo()
+
+
+def test_chapter03_module_is_up_to_date(chapter03):
+    assert chapter03["result"].written is False and chapter03["result"].up_to_date is True
+
+
+def test_kernels_equal_the_chapter_expressions_in_high_precision(chapter03):
+    """The derived universal functions m(Ω), F_end(Ω), F_mid(Ω) and the diagonal, evaluated
+    with mpmath at 40 digits, against both kernel branches at random triangles."""
+    import mpmath
+    import sympy as sp
+    D = chapter03["DERIVED"]
+    W, (c0, c1, c2) = D["Omega"], D["cot"]
+    f = {k: sp.lambdify(W, D[k], modules="mpmath") for k in ("m", "F_end", "F_mid")}
+    fd = sp.lambdify((W, c0, c1, c2), D["diag"], modules="mpmath")
+    rng = np.random.default_rng(42)
+    mpmath.mp.dps = 40
+    for Om in (0.01, 0.2, 0.49, 0.51, 1.3, -2.2, 3.0):
+        P = _random_triangle(rng)
+        branch = "closed" if abs(Om) >= OMEGA_SWITCH else "series"
+        Mk = getattr(vi, f"vertex_mass_{branch}")(P, Om)
+        Sk = getattr(vi, f"vertex_stiffness_{branch}")(P, Om)
+        e = [P[(k + 2) % 3] - P[(k + 1) % 3] for k in range(3)]
+        dbl = np.linalg.norm(np.cross(e[1], e[2]))
+        cot = [-(e[(k + 1) % 3] @ e[(k + 2) % 3]) / dbl for k in range(3)]
+        area = dbl / 2
+        mo = mpmath.mpf(Om)
+        for k in range(3):
+            i, j = (k + 1) % 3, (k + 2) % 3
+            off = complex(f["F_end"](mo) * (cot[i] + cot[j]) + f["F_mid"](mo) * cot[k])
+            dia = float(fd(mo, cot[k], cot[i], cot[j]))
+            assert abs(Sk[1, k] - off) <= 1e-13 * max(1.0, abs(off))
+            assert abs(Sk[0, k] - dia) <= 1e-13 * max(1.0, abs(dia))
+            assert abs(Mk[1, k] - area * complex(f["m"](mo))) <= 1e-14 * area
+            assert Mk[0, k] == pytest.approx(area / 6, rel=1e-15)
