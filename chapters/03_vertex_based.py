@@ -612,7 +612,7 @@ if DEMO:
     here = globals().get("__file__")
     MESHES = Path(here).resolve().parents[2] / "shared" / "meshes" if here else Path("../shared/meshes")
     smooth = {}
-    for name in ("spot.obj", "kitten.obj", "eight.off"):
+    for name in ("spot.obj", "eight.off"):
         if not (MESHES / name).exists():
             continue
         m = TriMesh.from_file(MESHES / name)

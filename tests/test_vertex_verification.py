@@ -36,8 +36,8 @@ class _FlippedCross(RefimplAdapter):
         return super().vertex_operator(V, F, name, n)
 
 
-def _spectrum_status(impl, n=1):
-    chk = vchecks.VertexSphereSpectrum()
+def _spectrum_status(impl, n=1, levels=None):
+    chk = vchecks.VertexSphereSpectrum(levels)
     ctx = Context(reference=None, quick=True)
     res = list(chk.run_study(ctx, impl, {"n": n, "mass": "galerkin"}))
     return {r.status for r in res}, res
@@ -50,7 +50,8 @@ def test_spectrum_check_passes_on_refimpl():
 
 @pytest.mark.parametrize("adapter", [_NoPhaseMass, _ConjugatedTransport, _FlippedCross])
 def test_spectrum_check_flags_seeded_defects(adapter):
-    status, _ = _spectrum_status(adapter())
+    # coarse levels suffice: each defect changes the limit, not just the constant
+    status, _ = _spectrum_status(adapter(), levels=(0, 1, 2, 3))
     assert FAIL in status
 
 

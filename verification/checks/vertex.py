@@ -159,8 +159,13 @@ class VertexSphereSpectrum(Check):
         mass = "mass_matrix" if params["mass"] == "galerkin" else "lumped_mass"
         return (f"vertex_connection_laplacian[n={n}]", f"vertex_{mass}[n={n}]")
 
+    def __init__(self, levels: tuple[int, ...] | None = None):
+        if levels is not None and len(levels) < 4:
+            raise ValueError(f"a rate needs ≥ 4 levels, got {levels}")
+        self._levels = levels
+
     def levels(self, quick):
-        return QUICK_LEVELS if quick else FULL_LEVELS
+        return self._levels or (QUICK_LEVELS if quick else FULL_LEVELS)
 
     def mesh_label(self, quick):
         lv = self.levels(quick)
