@@ -37,6 +37,8 @@ from .corpus import (
     file_case,
     shared_mesh_dir,
 )
+from .adapters.file_adapter import FileAdapterError
+from .adapters.spec import factory_for
 from .errors import VerificationError
 from .report import build_payload, write_json, write_markdown, write_plots
 from .runner import run_suite, summarize
@@ -54,8 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "and the generated families")
     p.add_argument("--family", action="append", metavar="NAME", default=[],
                    help="generated family to check (repeatable; see --list), e.g. icosphere-3")
-    p.add_argument("--impl", action="append", metavar="NAME", default=[],
-                   help=f"implementation adapter (repeatable; default: {', '.join(DEFAULT_IMPLS)})")
+    p.add_argument("--impl", action="append", metavar="SPEC", default=[],
+                   help="implementation (repeatable): a built-in adapter name, "
+                        "'module.path:factory' (a third-party Python adapter) or a directory "
+                        "for the file adapter (manifest + .mtx/.npz operators, see "
+                        f"export-golden); default: {', '.join(DEFAULT_IMPLS)}")
     p.add_argument("--check", action="append", metavar="PATTERN", default=[],
                    help="only checks whose id matches this shell pattern (repeatable), "
                         "e.g. 'parity.*'")
@@ -64,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write DIR/report.md and PNG convergence plots (if matplotlib)")
     p.add_argument("--quick", action="store_true",
                    help="small meshes and families, fewer refinement levels (tests, CI)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="run (mesh, implementation) units and refinement studies on N local "
+                        "processes (same results and order as N=1)")
     p.add_argument("--list", action="store_true", help="list checks, adapters, meshes; exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -89,8 +97,26 @@ def print_list(out=None) -> None:
     print("families (quick):", ", ".join(f.name for f in QUICK_FAMILIES), file=out)
 
 
+SUBCOMMANDS = {
+    "export-golden": "write refimpl's operators for the bundled meshes (see verification.golden)",
+    "selftest": "run the suite on refimpl with seeded defects (see verification.selftest)",
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "export-golden":
+        from .golden import main as golden_main
+
+        return golden_main(argv[1:])
+    if argv and argv[0] == "selftest":
+        from .selftest import main as selftest_main
+
+        return selftest_main(argv[1:])
     args = build_parser().parse_args(argv)
+    if args.workers < 1:
+        print("refimpl-verify: error: --workers must be >= 1", file=sys.stderr)
+        return 2
     if args.list:
         print_list()
         return 0
@@ -102,19 +128,23 @@ def main(argv: list[str] | None = None) -> int:
         else:
             cases = default_cases(args.quick)
         impl_names = list(dict.fromkeys(args.impl or DEFAULT_IMPLS))
-        for n in impl_names:
-            if n not in adapters.names():
-                raise VerificationError(
-                    f"no implementation adapter named {n!r}; registered: "
-                    f"{', '.join(adapters.names())}")
+        factories = [factory_for(n) for n in impl_names]  # validates every spec
     except (VerificationError, ValueError) as exc:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
 
-    impls, setup_failures = [], []
-    for n in impl_names:
+    impls, impl_factories, setup_failures = [], [], []
+    for n, factory in zip(impl_names, factories):
         try:
-            impls.append(adapters.create(n))
+            impls.append(factory())
+            impl_factories.append(factory)
+        except FileAdapterError as exc:  # a malformed directory is an input error
+            print(f"refimpl-verify: error: {exc}", file=sys.stderr)
+            return 2
+        except ImportError as exc:  # optional library not installed: reported, not a crash
+            setup_failures.append(Result("adapter", "Create implementation adapter", "-", n,
+                                         FAIL, "adapter protocol",
+                                         message=f"not installed: {exc}"))
         except Exception as exc:  # noqa: BLE001  (a library that cannot load is a finding)
             setup_failures.append(Result("adapter", "Create implementation adapter", "-", n,
                                          FAIL, "adapter protocol",
@@ -127,11 +157,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"refimpl-verify: warning: no parity reference ({exc})", file=sys.stderr)
 
     progress = not args.no_progress and sys.stderr.isatty()
-    results = setup_failures + run_suite(cases, impls, checks, reference=reference,
-                                         quick=args.quick, progress=progress)
+    results = setup_failures + run_suite(
+        cases, impls, checks, reference=reference, quick=args.quick, progress=progress,
+        workers=args.workers, factories=impl_factories,
+        reference_factory=factory_for(adapters.REFERENCE) if reference is not None else None)
 
     options = {"quick": args.quick, "meshes": [c.name for c in cases],
-               "implementations": impl_names, "checks": args.check or ["*"]}
+               "implementations": impl_names, "checks": args.check or ["*"],
+               "workers": args.workers}
     if not (args.mesh or args.family):
         options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
     payload = build_payload(results, refimpl_version=reference.version if reference else

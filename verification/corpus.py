@@ -166,6 +166,9 @@ class MeshCase:
     F: np.ndarray | None = None
     load_error: str | None = None
     load_seconds: float = 0.0
+    # Picklable recipe for rebuilding the case in a worker process (see :func:`case_from_spec`):
+    # ("file", path) or ("family", Family).
+    spec: tuple | None = None
 
     def load(self) -> bool:
         t0 = time.perf_counter()
@@ -204,6 +207,7 @@ def file_case(path: str | os.PathLike) -> MeshCase:
         expected_source="shared/meshes/MANIFEST.md" if known else "none (unknown file)",
         loader=loader,
         load_options=opts,
+        spec=("file", str(path)),
     )
 
 
@@ -224,7 +228,19 @@ def family_case(fam: Family) -> MeshCase:
         expected_source="analytic (family)",
         loader=loader,
         load_options=dict(fam.kwargs),
+        spec=("family", fam),
     )
+
+
+def case_from_spec(spec: tuple) -> MeshCase:
+    """Rebuild a :class:`MeshCase` from its ``spec`` (worker processes get specs, not cases,
+    because a case's loader is a closure)."""
+    kind, arg = spec
+    if kind == "file":
+        return file_case(arg)
+    if kind == "family":
+        return family_case(arg)
+    raise ValueError(f"unknown mesh case spec {spec!r}")
 
 
 def available_families(quick: bool) -> tuple[list[Family], list[Family]]:

@@ -76,6 +76,13 @@ def _gpytoolbox() -> Implementation:
     return GpytoolboxAdapter()
 
 
+@register("potpourri3d")
+def _potpourri3d() -> Implementation:
+    from .potpourri3d_adapter import Potpourri3dAdapter
+
+    return Potpourri3dAdapter()
+
+
 __all__ = [
     "INTEGER_OPERATORS",
     "MASS_KINDS",

@@ -13,6 +13,15 @@ Mappings (gpytoolbox 0.3.x, measured on the shared corpus):
   one; it is offered as ``dec_star0[barycentric]``.
 - ``dec_h1`` is the circumcentric diagonal ⋆1 = (cot α + cot β)/2 (edge order mapped).
 - ``dec_h2`` is ``|t|``, the **inverse** of the canonical ⋆2 = 1/|t|; it is inverted.
+
+Scalar operators (added by the verification-product part):
+
+- ``cotangent_laplacian(V, F)`` is already the canonical **positive** semi-definite cotan
+  Laplacian; forwarded unchanged.
+- ``massmatrix(V, F, type="voronoi")`` is Meyer et al.'s **mixed** Voronoi area (area/2 at an
+  obtuse corner, area/4 at the others; measured on an obtuse triangle), offered as
+  ``mass_matrix[mixed]``; ``type="barycentric"`` is ``mass_matrix[barycentric]``. gpytoolbox
+  has no signed circumcentric (``voronoi``) or consistent (``galerkin``) mass.
 """
 
 from __future__ import annotations
@@ -33,8 +42,12 @@ class GpytoolboxAdapter(Implementation):
 
         self._gp = gpytoolbox
         self.provides = frozenset({"dec_d0", "dec_d1", "dec_star0[barycentric]",
-                                   "dec_star1[circumcentric]", "dec_star2"})
+                                   "dec_star1[circumcentric]", "dec_star2",
+                                   "cotan_laplacian", "mass_matrix[mixed]",
+                                   "mass_matrix[barycentric]"})
         self.unsupported_reasons = {
+            "mass_matrix[voronoi]": "gpytoolbox's 'voronoi' massmatrix is the mixed area",
+            "mass_matrix[galerkin]": "gpytoolbox has no consistent P1 mass matrix",
             "dec_star0[circumcentric]": "gpytoolbox's dec_h0 is barycentric",
             "dec_star1[barycentric]": "gpytoolbox has no barycentric ⋆1",
         }
@@ -61,6 +74,13 @@ class GpytoolboxAdapter(Implementation):
         P = sp.csr_matrix((sgn, (perm, np.arange(len(perm)))), shape=(len(ok),) * 2)
         self._cache = (F, P)
         return P
+
+    def cotan_laplacian(self, V, F):
+        return sp.csr_matrix(self._gp.cotangent_laplacian(np.asarray(V), np.asarray(F)))
+
+    def mass_matrix(self, V, F, kind):
+        gp_type = {"mixed": "voronoi", "barycentric": "barycentric"}[kind]
+        return sp.csr_matrix(self._gp.massmatrix(np.asarray(V), np.asarray(F), type=gp_type))
 
     def dec_d0(self, V, F):
         return (self._map(F) @ self._gp.dec_d0(np.asarray(F), n=V.shape[0])).tocsr()

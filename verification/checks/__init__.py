@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import fnmatch
 
-from . import convergence, edge, face, identities, parity, topology, vertex
+from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -20,6 +20,7 @@ ALL_CHECKS: list[Check] = [
     *face.CHECKS,
     *edge.CHECKS,
     *vertex.CHECKS,
+    *closed_form.CHECKS,
 ]
 
 PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS, *edge.PARITY_CHECKS])
