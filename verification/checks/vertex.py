@@ -173,6 +173,9 @@ class VertexSphereSpectrum(Check):
 
     def run_study(self, ctx, impl, params, progress=None):
         n = params["n"]
+        if ctx.quick and params["mass"] == "lumped" and n != 1:
+            return [self.skip(self.mesh_label(True), impl.name, params,
+                              "quick mode: the lumped-mass variant runs for n = 1 only")]
         levels = self.levels(ctx.quick)
         ls = list(range(n, n + 2))
         exact = np.array([l * (l + 1) - n * n for l in ls], dtype=float)
