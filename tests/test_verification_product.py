@@ -277,3 +277,42 @@ def test_selftest_cli_lists_defects(capsys):
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) >= 20
     assert cli.main(["selftest", "--defect", "no-such-defect"]) == 2
+
+
+# ------------------------------------------------------------------------- report evidence
+def test_report_fits_residuals_plots_and_side_by_side(tmp_path):
+    from verification.report import (convergence_evidence, fit_with_residual, side_by_side,
+                                      write_markdown, write_plots)
+
+    h = np.array([0.4, 0.2, 0.1, 0.05])
+    fit = fit_with_residual(h, 3.0 * h**2)
+    assert abs(fit["rate"] - 2.0) < 1e-12 and fit["rms_log_residual"] < 1e-12
+    noisy = 3.0 * h**2 * np.array([1.0, 1.1, 1.0, 1.1])
+    # residuals of a 4-point fit of alternating ±log(1.1)/2 about the line: RMS > 0
+    assert fit_with_residual(h, noisy)["rms_log_residual"] > 0.01
+
+    def res(impl, status, check="convergence.x", mesh="icosphere-1..4", **details):
+        return {"check": check, "key": check, "title": "", "mesh": mesh,
+                "implementation": impl, "status": status, "equation": "e", "measured": 2.0,
+                "expected": 2.0, "tolerance": 0.15, "comparison": "abs", "message": "",
+                "seconds": 0.0, "params": {}, "details": details}
+
+    payload = {"schema": "refimpl-verification/1", "refimpl_version": "0", "passed": False,
+               "verification_version": "0", "created": "now", "command": ["x"],
+               "environment": {"python": "3", "numpy": "", "scipy": "", "libigl": ""},
+               "summary": {"a": {"pass": 2, "fail": 0, "skipped": 0},
+                           "b": {"pass": 0, "fail": 1, "skipped": 1}},
+               "results": [res("a", "pass", h=list(h), error=list(3 * h**2)),
+                           res("a", "pass", check="identity.y", mesh="m"),
+                           res("b", "fail", check="identity.y", mesh="m"),
+                           res("b", "skipped", h=list(h), error=list(3 * h**2))]}
+    table = "\n".join(side_by_side(payload))
+    assert "| `identity.y` | 1/0/0 | **0/1/0** |" in table
+    ev = "\n".join(convergence_evidence(payload))
+    assert "| `convergence.x` | a | icosphere-1..4 | 4 | 2 |" in ev
+    plots, note = write_plots(payload, tmp_path)
+    assert note is None and {p.name for p in plots} == {"study_convergence.x_a.png",
+                                                       "study_convergence.x_b.png"}
+    assert all(p.stat().st_size > 1000 for p in plots)
+    md = write_markdown(payload, tmp_path, plots).read_text()
+    assert "## Side by side" in md and "![study_convergence.x_a]" in md

@@ -406,21 +406,31 @@ def run_selftest(defects=DEFECTS, *, quick: bool = True, workers: int = 1, cases
             "all_flagged": all(r["flagged"] for r in rows), "defects": rows}
 
 
+def _compact(keys: list[str]) -> str:
+    """Check ids with the number of flagged variants, e.g. ``convergence.sphere_spectrum (×12)``."""
+    ids: dict[str, int] = {}
+    for k in keys:
+        cid = k.split("[")[0]
+        ids[cid] = ids.get(cid, 0) + 1
+    return ", ".join(f"{c} (×{n})" if n > 1 else (next(k for k in keys if k.split('[')[0] == c))
+                     for c, n in ids.items()) or "—"
+
+
 def markdown(payload: dict) -> str:
     lines = ["# Self-test: seeded defects", "",
              f"Clean refimpl vs {len(payload['defects'])} seeded defects on "
              f"{', '.join(payload['meshes'])} ({'quick' if payload['quick'] else 'full'} "
              f"levels; {payload['seconds']:.0f} s with {payload['workers']} worker(s)). A check "
              "flags a defect when it passes for refimpl and fails for the defect on the same "
-             "mesh. *theory* = identities/topology/convergence (no reference); *parity* = "
-             "equality with refimpl.", "",
+             "mesh. *theory* = identities/topology/closed forms/convergence (no reference); "
+             "*parity* = equality with refimpl; (×n) = n flagged variants of that check.", "",
              "| defect | operators | flagged | theory checks | parity checks |",
              "|---|---|---|---|---|"]
     for d in payload["defects"]:
         lines.append(f"| `{d['name']}`: {d['description']} | {', '.join(d['operators'])} | "
                      f"{'yes' if d['flagged'] else '**NO**'} | "
-                     f"{', '.join(d['flagged_by_theory']) or '—'} | "
-                     f"{', '.join(d['flagged_by_parity']) or '—'} |")
+                     f"{_compact(d['flagged_by_theory'])} | "
+                     f"{_compact(d['flagged_by_parity'])} |")
     if payload["clean_refimpl_failures"]:
         lines += ["", "Checks failing already for clean refimpl (cannot flag anything there): "
                   + "; ".join(payload["clean_refimpl_failures"])]
