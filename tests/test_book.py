@@ -155,7 +155,7 @@ def test_small_book_equation_card_is_live(small_site):
     card = card[:card.index("</div>\n<p") if "</div>\n<p" in card else 4000]
     assert "<math" in card
     assert re.search(r'href="source/refimpl/scalar\.py\.html#L-\d+"', card)
-    assert "identity.laplacian_constant_kernel" in card and "refimpl 1/1 pass" in card
+    assert "identity.laplacian_constant_kernel" in card and "refimpl 1 pass" in card
     assert "test_dirichlet_energy_of_linear_function" in card and "rb-pass" in card
     assert 'href="#cell-1"' in card
     line = int(re.search(r'scalar\.py\.html#L-(\d+)', card)[1])
@@ -182,12 +182,13 @@ def test_browser_check_catches_raw_tex_broken_image_and_links(small_site, tmp_pa
     shutil.copytree(out, bad)
     page = bad / "00_primer.html"
     text = page.read_text()
-    text = text.replace("<main>", '<main><p>left over $$\\frac{1}{2}$$</p><img src="missing.png">'
+    text = text.replace("<main>", '<main><p>left over $$\\frac{1}{2}$$</p><p>single $a_1$ here</p><img src="missing.png">'
                                   '<a href="nowhere.html">x</a><a href="index.html#no-such-id">y</a>', 1)
     page.write_text(text)
     (bad / "90_fixture" / "cell003_0.png").write_bytes(b"not a png")
     problems = "\n".join(check_book.check_site(bad))
     assert "00_primer.html: raw TeX left in the text" in problems
+    assert "'single $a_1$ here'" in problems
     assert "image did not load" in problems and "missing.png" in problems
     assert "cell003_0.png" in problems
     assert "broken link nowhere.html" in problems

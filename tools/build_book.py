@@ -307,7 +307,11 @@ def kernel_env(fig_dir: Path) -> dict[str, str]:
         # Chapters run side by side on few cores: threaded BLAS would only oversubscribe them.
         "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
         "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+        # Progress bars are noise in a printed page (and tqdm.auto warns without ipywidgets).
+        "TQDM_DISABLE": "1",
     })
+    # VTK probes X11 first and prints a warning into the page before falling back to EGL.
+    env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     return env
 
 
@@ -344,7 +348,11 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
     nb = jupytext.reads(text, fmt="py:percent")
     # Chapters find the shared meshes from __file__, as when run as scripts (tools/regen.py,
     # the tests): a hidden first cell sets it, and is removed again before rendering.
-    nb.cells.insert(0, nbformat.v4.new_code_cell(f"__file__ = {str(Path(path).resolve())!r}"))
+    # It also silences tqdm.auto's notice that ipywidgets is missing: a fact about this kernel,
+    # not about the chapter, and it would otherwise be printed into the page.
+    nb.cells.insert(0, nbformat.v4.new_code_cell(
+        f"__file__ = {str(Path(path).resolve())!r}\n"
+        "import warnings\nwarnings.filterwarnings('ignore', message='IProgress not found')\ndel warnings"))
     state = {"cell": None, "seen": {}}
 
     def snapshot_figs():
@@ -637,7 +645,7 @@ def check_html(cid: str, live: Live, links: Links) -> str:
     reg = live.registry.get(cid, {})
     src = links.source(reg["file"], reg["line"]) if reg else None
     name = f'<a href="{src}"><code>{html.escape(cid)}</code></a>' if src else f"<code>{html.escape(cid)}</code>"
-    per = "; ".join(f"{impl} {c['pass']}/{sum(c.values())} pass" + (f", {c['fail']} fail" if c["fail"] else "")
+    per = "; ".join(f"{impl} " + ", ".join(f"{n} {k}" for k, n in c.items() if n)
                     for impl, c in sorted(s["per"].items()))
     detail = per if per else "not run by this build's <code>--quick</code> suite"
     eq = html.escape(reg.get("equation", ""))
@@ -645,11 +653,25 @@ def check_html(cid: str, live: Live, links: Links) -> str:
             f' <span class="rb-eqtext">{eq}</span>')
 
 
-def test_html(node: str, live: Live, links: Links) -> str:
-    r = live.tests.get(node, {"status": "not run", "seconds": 0.0, "message": "no result (pytest did not report it)"})
+def pytest_outcome(node: str, live: Live) -> dict:
+    """The outcome of a node id; a parametrized test's id stands for all its cases."""
+    rs = [r for k, r in live.tests.items() if k == node or (k.startswith(node + "[") and "[" not in node)]
+    if not rs:
+        return {"status": "not run", "seconds": 0.0, "message": "no result (pytest did not report it)"}
+    fails = [r for r in rs if r["status"] == "fail"]
+    passes = [r for r in rs if r["status"] == "pass"]
+    status = "fail" if fails else "pass" if passes else "skipped"
+    msg = (fails or [r for r in rs if r["message"]] or [{"message": ""}])[0]["message"]
+    return {"status": status, "seconds": sum(r["seconds"] for r in rs),
+            "message": msg if status != "pass" else "", "cases": (len(passes), len(rs))}
+
+
+def pytest_html(node: str, live: Live, links: Links) -> str:
+    r = pytest_outcome(node, live)
     file, _, func = node.partition("::")
     line = _def_line(ROOT / file, func.split("::")[-1].split("[")[0])
-    extra = f' ({r["seconds"]:.2f} s)' if r["status"] == "pass" else f' {html.escape(r["message"])}'
+    cases = f'{r["cases"][0]}/{r["cases"][1]} cases, ' if r.get("cases", (1, 1))[1] > 1 else ""
+    extra = f' ({cases}{r["seconds"]:.2f} s)' if r["status"] == "pass" else f' {html.escape(r["message"])}'
     return (f'{status_badge(r["status"])} <a href="{links.source(file, line)}"><code>{html.escape(node)}</code></a>'
             f'<span class="rb-detail">{extra}</span>')
 
@@ -679,7 +701,7 @@ def eq_card(mk: Marker, ch: Chapter, lines: list[int], next_code: int | None, li
         for cid in live.check_ids(pat):
             rows.append(f'<div class="rb-row"><span class="rb-key">check</span> {check_html(cid, live, links)}</div>')
     for node in mk.items("test"):
-        rows.append(f'<div class="rb-row"><span class="rb-key">test</span> {test_html(node, live, links)}</div>')
+        rows.append(f'<div class="rb-row"><span class="rb-key">test</span> {pytest_html(node, live, links)}</div>')
     if mk.items("cell") and next_code is not None:
         src = links.source(ch.rel, lines[next_code] or None) if ch.rel.startswith("chapters/") else None
         target = f'<a href="#cell-{next_code}">cell {next_code}</a>'
@@ -689,10 +711,7 @@ def eq_card(mk: Marker, ch: Chapter, lines: list[int], next_code: int | None, li
     elif mk.items("cell"):
         raise BuildError(f"{where}: 'cell: next' but no code cell follows")
     for note in mk.fields.get("note", []):
-        c2 = MathCounter()
-        note_html = html.escape(note)
-        rows.append(f'<div class="rb-row rb-note"><span class="rb-key">note</span> {note_html}</div>')
-        counter.n += c2.n
+        rows.append(f'<div class="rb-row rb-note"><span class="rb-key">note</span> {html.escape(note)}</div>')
     title = "Eq." if mk.kind == "eq" else "Fig."
     label = (f'{title} {mk.number} of the notes' if mk.kind == "eq"
              else f"The analogue of the notes' Fig. {mk.number}")
@@ -805,7 +824,8 @@ def _pre(text: str, cls: str) -> str:
 def render_output(o, chapter: str, cell: int, j: int, fig_dir: Path, where: str, counter: MathCounter):
     kind = o.get("output_type")
     if kind == "stream":
-        return _pre(o.get("text", ""), "rb-out" if o.get("name") == "stdout" else "rb-out rb-stderr"), 0
+        text = _strip_ansi(o.get("text", ""))
+        return _pre(text, "rb-out" if o.get("name") == "stdout" else "rb-out rb-stderr"), 0
     if kind == "error":
         raise BuildError(f"{where}: error output {o.get('ename')}")
     data = o.get("data", {})
@@ -839,7 +859,7 @@ def render_output(o, chapter: str, cell: int, j: int, fig_dir: Path, where: str,
     if "text/markdown" in data:
         return render_math(data["text/markdown"], where, counter), 0
     if "text/plain" in data:
-        return _pre(data["text/plain"], "rb-out"), 0
+        return _pre(_strip_ansi(data["text/plain"]), "rb-out"), 0
     return "", 0
 
 
@@ -878,7 +898,7 @@ def checks_for_equation(n: int, mks: list[Marker], live: Live, links: Links) -> 
             if n in eqs_in_check_equation(reg.get("equation", "")) and cid not in ids]
     out = [check_html(cid, live, links) for cid in ids]
     for m in mks:
-        out += [test_html(node, live, links) for node in m.items("test")]
+        out += [pytest_html(node, live, links) for node in m.items("test")]
     return out
 
 
@@ -1003,7 +1023,10 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     log(f"book: {len(chapters)} chapter(s): {', '.join(c.name for c in chapters)}")
     notebooks = {c.name: read_notebook(c) for c in chapters}
     t = time.perf_counter()
-    registry = suite_registry()
+    try:
+        registry = suite_registry()
+    except Exception as exc:  # noqa: BLE001 -- a broken suite must not look like a missing check
+        raise BuildError(f"cannot import the verification suite's check registry: {type(exc).__name__}: {exc}") from exc
     markers = {c.name: parse_markers(c, notebooks[c.name]) for c in chapters}
     all_markers = [m for ms in markers.values() for m in ms]
     validate_markers(all_markers, registry)
@@ -1028,8 +1051,10 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     jupyter_dir = write_kernelspec(build_dir)
     results: dict[str, dict] = {}
     with cf.ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        # Longest source first: with few workers, the long chapters should not start last.
         futs = {pool.submit(execute_chapter, str(c.path), c.text, str(build_dir / "work" / c.name),
-                            str(jupyter_dir), timeout): c for c in chapters}
+                            str(jupyter_dir), timeout): c
+                for c in sorted(chapters, key=lambda c: -len(c.text))}
         for fut in cf.as_completed(futs):
             c = futs[fut]
             try:
@@ -1066,6 +1091,8 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         raise BuildError("chapter execution failed:\n" + "\n".join(msgs))
     if vproc.returncode not in (0, 1):
         raise BuildError(f"verification run crashed (exit {vproc.returncode}):\n{vout[-3000:]}")
+    if not (vdir / "verification.json").is_file():
+        raise BuildError(f"the verification run (exit {vproc.returncode}) wrote no JSON:\n{vout[-3000:]}")
     vjson = json.loads((vdir / "verification.json").read_text(encoding="utf-8"))
     live = Live(vjson["results"], registry, parse_junit(junit), vproc.returncode == 0)
     if not live.verification_ok:
@@ -1084,7 +1111,6 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         (src_dir / f"{p.name}.md").write_text(p.markdown + "\n", encoding="utf-8")
     extra: list[tuple[str, str]] = []
     manifest_pages = {f"{p.name}.html": {"math": p.math, "images": p.images} for p in pages}
-    vcount = MathCounter()
     (src_dir / "verification.md").write_text(verification_page(vdir, src_dir, timings["verification"],
                                                                ["python", "-m", "verification", "--quick", *verify_args]),
                                              encoding="utf-8")
@@ -1096,9 +1122,8 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         (src_dir / "errata.md").write_text(errata, encoding="utf-8")
         extra.append(("errata", "Errata and decisions"))
         manifest_pages["errata.html"] = {"math": ecount.n, "images": 0}
-    icount = MathCounter()
     (src_dir / "index.md").write_text(render_index(pages, live, links, extra), encoding="utf-8")
-    manifest_pages["index.html"] = {"math": icount.n + vcount.n, "images": 0}
+    manifest_pages["index.html"] = {"math": 0, "images": 0}
     # mdBook's default 404 page repeats a heading whose self-link points into index.html.
     (src_dir / "404.md").write_text("**Page not found.** Back to [the book](index.md).\n", encoding="utf-8")
     summary = ["# Summary", "", "[The book](index.md)", ""]

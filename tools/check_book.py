@@ -7,9 +7,9 @@ The site is served by ``http.server`` on 127.0.0.1 (a free port) and driven by P
 the system Chromium (``/usr/bin/chromium``, Debian package; ``$REFIMPL_CHROMIUM`` overrides;
 Playwright's own browser download is never used). For every ``*.html`` page:
 
-* math rendered: no raw TeX (``$$``, ``\\(``, ``\\[`` or a ``\\command``) in a text node outside
-  code, and at least as many MathML elements, each with a non-empty box and no ``merror``,
-  as ``book-manifest.json`` says the build put on the page;
+* math rendered: no raw TeX (``$$``, ``\\(``, ``\\[``, a ``\\command``, or ``$...$`` holding
+  ``_ ^ \\ {``) in a text node outside code, and at least as many MathML elements, each with
+  a non-empty box and no ``merror``, as ``book-manifest.json`` says the build put on the page;
 * every ``<img>`` loaded (``complete`` and ``naturalWidth > 0``), and no fewer than the manifest's;
 * every link into the site resolves: the file exists and its ``#fragment`` names an element;
 * no JavaScript error, and no request left 127.0.0.1 (the site must work offline; any other
@@ -40,7 +40,8 @@ PAGE_PROBE = r"""
   const skip = new Set(['CODE', 'PRE', 'SCRIPT', 'STYLE', 'TEXTAREA', 'math', 'MATH', 'NOSCRIPT']);
   const rawTex = [];
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
-  const texRe = /\$\$|\\\(|\\\[|\\[A-Za-z]{2,}/;
+  // $$, \( \[, a \command, or an inline $...$ holding TeX syntax (^ _ \ { ).
+  const texRe = /\$\$|\\\(|\\\[|\\[A-Za-z]{2,}|\$[^$\s][^$]*[_^\\{][^$]*\$/;
   for (let n = walker.nextNode(); n; n = walker.nextNode()) {
     let p = n.parentElement, inside = false;
     while (p) { if (skip.has(p.tagName) || p.closest('math')) { inside = true; break; } p = p.parentElement; }
@@ -66,10 +67,20 @@ class _Quiet(http.server.SimpleHTTPRequestHandler):
         pass
 
 
+class _Server(socketserver.ThreadingTCPServer):
+    daemon_threads = True
+
+    def handle_error(self, request, client_address):
+        # Chromium drops connections it no longer needs when a page is left mid-load; the
+        # resulting broken pipe is not a problem of the site.
+        if isinstance(sys.exc_info()[1], (BrokenPipeError, ConnectionResetError)):
+            return
+        super().handle_error(request, client_address)
+
+
 def serve(site: Path):
     handler = functools.partial(_Quiet, directory=str(site))
-    httpd = socketserver.ThreadingTCPServer(("127.0.0.1", 0), handler)
-    httpd.daemon_threads = True
+    httpd = _Server(("127.0.0.1", 0), handler)
     threading.Thread(target=httpd.serve_forever, daemon=True).start()
     return httpd
 
