@@ -79,6 +79,11 @@ def test_export_checksums_and_layout(golden):
                               for m in manifest["meshes"])
     for digest, rel in listed:
         assert hashlib.sha256((golden / rel).read_bytes()).hexdigest() == digest
+    # --studies adds only icosphere levels (the torus study's levels are resolutions)
+    from verification.golden import study_cases
+
+    studies = [c.name for c in study_cases(True)]
+    assert studies and all(n.startswith("icosphere-") for n in studies)
     # V round-trips exactly (17 significant digits)
     case = family_case(family_by_name("flat-disk-4"))
     case.load()

@@ -116,7 +116,8 @@ def study_cases(quick: bool):
 
     levels = set()
     for c in ALL_CHECKS:
-        if c.scope == "study":
+        # only studies on icosphere levels (others refine tori etc. with their own meshes)
+        if c.scope == "study" and c.mesh_label(quick).startswith("icosphere-"):
             levels.update(lv for lv in c.levels(quick) if isinstance(lv, int))
     return [family_case(icosphere_family(lv)) for lv in sorted(levels)]
 
