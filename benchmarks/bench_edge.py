@@ -2,7 +2,7 @@
 d0, d1, the stars, the 1-form Hodge Laplacian M (Eq. 17), the Hodge decomposition (Eq. 19),
 and the Fisher et al. design re-solve after one constraint change vs a refactorization.
 
-    python benchmarks/bench_edge.py [--level 8] [--decomp-level 8] [--design-points 50002]
+    python benchmarks/bench_edge.py [--level 8] [--decomp-level 8] [--design-level 6]
                                     [--repeat 3] [--json out.json]
 
 Level 8 of the icosphere has 1,310,720 faces. Each operator is timed on a fresh
@@ -10,7 +10,10 @@ Level 8 of the icosphere has 1,310,720 faces. Each operator is timed on a fresh
 validation in the constructor ("op") and including it ("op+mesh"); gpytoolbox receives the
 arrays and builds its own half-edge map each call, as its API does. Answers are compared
 (sign/order-mapped through the verification adapter) before anything is timed. The design
-problem runs on a Delaunay sphere with ``--design-points`` vertices (50002 -> 100k faces).
+problem runs on ``icosphere(--design-level)`` (6 -> 81,920 faces, 7 -> 327,680).
+Measured on a 2-core machine under load ~10: at level 8 the operators ran (see the report
+of issue 5), the 1.3M-face decomposition did not finish within 25 minutes (SuperLU fill on
+the 1.3M-unknown face Poisson problem), so use ``--decomp-level 7`` there.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", type=int, default=8)
     ap.add_argument("--decomp-level", type=int, default=8)
-    ap.add_argument("--design-points", type=int, default=50002)
+    ap.add_argument("--design-level", type=int, default=6)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=None)
     ap.add_argument("--no-gpytoolbox", action="store_true")
@@ -117,7 +120,7 @@ def main(argv=None) -> dict:
     del md, dec
 
     # design: one constraint change, Woodbury re-solve vs refactorization
-    ms = families.delaunay_sphere(args.design_points, seed=0)
+    ms = families.icosphere(args.design_level)
     s = np.zeros(ms.n_vertices)
     s[0] = -1.0
     base = E.vector_constraints(ms, [10], [[1.0, 0.0, 0.0]])
