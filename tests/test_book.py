@@ -141,6 +141,9 @@ def test_small_book_pages_and_manifest(small_site):
     assert fx["math"] >= 3          # inline, display, the card's equation
     assert fx["images"] == 2        # matplotlib inline + the pyvista screenshot picked up from $REFIMPL_FIGURES
     assert set(manifest["chapters"]) == {"00_primer", "90_fixture"}
+    # the primer (a repository chapter) links its executed source as a highlighted page
+    assert 'href="source/chapters/00_primer.py.html"' in (out / "00_primer.html").read_text()
+    assert "Primer: the four parts" in (out / "source" / "chapters" / "00_primer.py.html").read_text()
     src = (build / "src" / "90_fixture.md").read_text()
     assert "$x$" in src and "$5" in src             # code span and escaped dollar untouched
     assert "```eq" not in src                      # the marker became a card
@@ -232,6 +235,13 @@ def test_tex_conversion_errors_name_the_cell():
     assert c.n == 1 and "`$a$`" in out and "$$b$$" in out and "$3" in out and "<math" in out
 
 
+def test_chapters_are_the_numbered_files_in_name_order():
+    found = build_book.discover_chapters()
+    names = [p.name for p in found]
+    assert names == sorted(names) and "00_conventions.py" in names and "00_primer.py" in names
+    assert all(re.fullmatch(r"\d\d_\w+\.py", n) for n in names)   # README.md, errata.md are not chapters
+
+
 def test_mentions_parse_ranges_and_lists():
     got = build_book.mentioned_numbers("Eq. 8–12, Eqs. 13, 14 and Eq. 26; Eq. 99; Fig. 3 and Figure 15")
     assert got == {"eq": {8, 9, 10, 11, 12, 13, 14, 26}, "fig": {3, 15}}
@@ -242,10 +252,12 @@ def test_mentions_parse_ranges_and_lists():
                     reason="the full book takes minutes: set REFIMPL_BOOK_FULL=1 (CI's book step does)")
 def test_full_book_builds_and_every_page_passes_in_chromium(tmp_path):
     out = tmp_path / "site"
-    code = build_book.main(["--out", str(out), "--build-dir", str(tmp_path / "build")])
+    # Discovered once and passed on, so a chapter added while this runs cannot skew the count.
+    chapters = build_book.discover_chapters()
+    args = [a for ch in chapters for a in ("--chapter", str(ch))]
+    code = build_book.main(["--out", str(out), "--build-dir", str(tmp_path / "build"), *args])
     assert code == 0, "the full book did not build (see the build log above)"
     manifest = json.loads((out / "book-manifest.json").read_text())
-    chapters = build_book.discover_chapters()
     for ch in chapters:
         assert (out / f"{ch.stem}.html").is_file()
     assert set(manifest["chapters"]) == {c.stem for c in chapters}

@@ -729,6 +729,13 @@ class Page:
     sections: list[tuple[str, str]]                      # (id, title)
     mentions: dict[str, dict[int, list[tuple[str, str]]]]  # kind -> number -> [(id, title)]
     markers: list[Marker]
+    title_id: str = ""
+
+    def where(self, kind: str, n: int) -> list[tuple[str, str]]:
+        """Sections mentioning kind n; the chapter's introduction only if nothing else does."""
+        got = [w for w in self.mentions[kind].get(n, []) if w[0]]
+        specific = [w for w in got if w[0] != self.title_id]
+        return specific or got
 
 
 def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Links, src_dir: Path) -> Page:
@@ -740,7 +747,7 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
     used_ids: set[str] = {"equations"} | {m.anchor for m in markers} | {f"cell-{i}" for i in range(len(nb.cells))}
     mentions: dict[str, dict[int, list[tuple[str, str]]]] = {"eq": {}, "fig": {}}
     current = ("", "")
-    title = ch.name
+    title, title_id = ch.name, ""
     n_images = 0
     fig_dir = src_dir / ch.name
     by_cell: dict[int, list[Marker]] = {}
@@ -789,6 +796,7 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
                     used_ids.add(hid)
                     if len(hm[1]) == 1 and title == ch.name:
                         title = re.sub(r"`", "", text)
+                        title_id = hid
                     current = (hid, re.sub(r"`", "", text))
                     sections.append(current)
                     line = f"{hm[1]} {text} {{#{hid}}}"
@@ -808,8 +816,11 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
                 n_images += imgs
                 if rendered:
                     parts.append(rendered)
+    if not Path(ch.rel).is_absolute():  # a chapter of this repository: link its executed source
+        parts.append(f'<p class="rb-source">Source of this page: <a href="{links.source(ch.rel)}">'
+                     f'<code>{html.escape(ch.rel)}</code></a> (as executed for this build)</p>')
     page_md = "\n\n".join(parts)
-    page = Page(ch.name, title, page_md, counter.n, n_images, sections, mentions, markers)
+    page = Page(ch.name, title, page_md, counter.n, n_images, sections, mentions, markers, title_id)
     page.markdown += "\n\n" + chapter_equation_table(page, live, links, counter)
     page.math = counter.n
     return page
@@ -878,7 +889,7 @@ def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCo
     for n in eqs:
         mks = [m for m in page.markers if m.kind == "eq" and m.number == n]
         where = [f'<a href="#{m.anchor}">card</a>' for m in mks[:1]]
-        where += [f'<a href="#{sid}">{html.escape(stitle)}</a>' for sid, stitle in page.mentions["eq"].get(n, []) if sid]
+        where += [f'<a href="#{sid}">{html.escape(stitle)}</a>' for sid, stitle in page.where("eq", n)]
         code = [f'<a href="{links.source(*resolve_object(ref)[:2])}"><code>{html.escape(ref)}</code></a>'
                 for m in mks for ref in m.items("code")]
         checks = checks_for_equation(n, mks, live, links)
@@ -922,8 +933,8 @@ def render_index(pages: list[Page], live: Live, links: Links, extra: list[tuple[
                     if m.kind == kind and m.number == n:
                         cells.append(f'<a href="{p.name}.html#{m.anchor}">★ {html.escape(p.name)}'
                                      f'{" · " + html.escape(m.section[1]) if m.section[1] else ""}</a>')
-                for sid, stitle in p.mentions[kind].get(n, []):
-                    target = f"{p.name}.html" + (f"#{sid}" if sid else "")
+                for sid, stitle in p.where(kind, n):
+                    target = f"{p.name}.html#{sid}"
                     cells.append(f'<a href="{target}">{html.escape(p.name)}'
                                  f'{" · " + html.escape(stitle) if stitle else ""}</a>')
             covered += bool(cells)
@@ -941,7 +952,8 @@ def render_index(pages: list[Page], live: Live, links: Links, extra: list[tuple[
     return "\n".join(lines) + "\n"
 
 
-def render_sources(files: set[str], src_dir: Path) -> None:
+def render_sources(files: set[str], src_dir: Path, snapshots: dict[str, str]) -> None:
+    """Highlighted pages with line anchors; chapters from the snapshot that was executed."""
     from pygments import highlight
     from pygments.formatters import HtmlFormatter
     from pygments.lexers import get_lexer_for_filename, TextLexer
@@ -949,8 +961,7 @@ def render_sources(files: set[str], src_dir: Path) -> None:
     fmt = HtmlFormatter(linenos="inline", lineanchors="L", anchorlinenos=True, style="default")
     css = fmt.get_style_defs(".highlight")
     for rel in sorted(files):
-        path = ROOT / rel
-        text = path.read_text(encoding="utf-8")
+        text = snapshots[rel] if rel in snapshots else (ROOT / rel).read_text(encoding="utf-8")
         try:
             lexer = get_lexer_for_filename(rel)
         except Exception:  # noqa: BLE001 -- unknown extension: plain text
@@ -1130,7 +1141,7 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     summary += [f"- [{p.title}]({p.name}.md)" for p in pages]
     summary += ["", "---", ""] + [f"- [{title}]({name}.md)" for name, title in extra]
     (src_dir / "SUMMARY.md").write_text("\n".join(summary) + "\n", encoding="utf-8")
-    render_sources(links.files, src_dir)
+    render_sources(links.files, src_dir, {c.rel: c.text for c in chapters})
     timings["render"] = time.perf_counter() - t
     log(f"  rendered {len(pages)} chapter page(s), {len(links.files)} source page(s) ({timings['render']:.1f} s)")
 
