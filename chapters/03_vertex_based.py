@@ -616,7 +616,7 @@ if DEMO:
         if not (MESHES / name).exists():
             continue
         m = TriMesh.from_file(MESHES / name)
-        for n in (1, 2, 4, 6):
+        for n in ((1, 2, 4, 6) if name == "spot.obj" else (1, 2)):  # genus 2: keep the book fast
             u, lam = vertex.smoothest_field(m, n)
             smooth[name, n] = (m, u)
             print(f"{name:11s} χ = {m.euler_characteristic:+d}  n = {n}:  λ = {lam:.5g};  {summary(m, u, n)}")
