@@ -95,6 +95,23 @@ VERTEX_OPERATORS: tuple[str, ...] = tuple(
     for n in VERTEX_SYMMETRIES
 ) + ("vertex_face_curvature",)
 OPERATORS = OPERATORS + VERTEX_OPERATORS
+# Face-based connection operators (notes Part I §5–§6), frame independent:
+# ``face_vertex_holonomy`` (nV,) float64 radians: rotation of the implementation's discrete
+# Levi-Civita transport once around the counter-clockwise face loop of each interior vertex
+# (any branch; compared modulo 2π), NaN at boundary vertices;
+# ``face_nfield_energy[n=N]`` (nF, nF) complex128 Hermitian PSD sparse: the implementation's
+# energy of face n-fields in the power representation, in its own face frames (the suite
+# supplies the mass diag(|t|), Eq. 7); ``face_smoothest_indices[n=N]`` (nV,) int64: n times the
+# index at each vertex of the implementation's smoothest face n-field (0 at boundary vertices).
+# Method ``face_connection_operator(V, F, name, n)``. Indices of a *given* field: the method
+# ``face_field_indices(V, F, field, n)`` -> (nV,) int64, n × index (field (nF, 3) world
+# vectors, the representative of an n-RoSy); the checks reach it through ``field_indices``.
+FACE_CONNECTION_SYMMETRIES: tuple[int, ...] = (1, 2, 4, 6)
+FACE_CONNECTION_OPERATORS: tuple[str, ...] = ("face_vertex_holonomy",) + tuple(
+    f"face_{op}[n={n}]" for op in ("nfield_energy", "smoothest_indices")
+    for n in FACE_CONNECTION_SYMMETRIES
+) + tuple(f"face_field_indices[n={n}]" for n in FACE_CONNECTION_SYMMETRIES)
+OPERATORS = OPERATORS + FACE_CONNECTION_OPERATORS
 
 
 def mass_key(kind: str) -> str:
@@ -169,6 +186,22 @@ class Implementation:
     def vertex_operator(self, V: np.ndarray, F: np.ndarray, name: str, n: int | None):
         raise UnsupportedOperator(self.name, name if n is None else f"vertex_{name}[n={n}]")
 
+    def face_connection_operator(self, V: np.ndarray, F: np.ndarray, name: str, n: int | None):
+        raise UnsupportedOperator(self.name, name if n is None else f"face_{name}[n={n}]")
+
+    def face_field_indices(self, V: np.ndarray, F: np.ndarray, field: np.ndarray, n: int):
+        raise UnsupportedOperator(self.name, f"face_field_indices[n={n}]")
+
+    def field_indices(self, V: np.ndarray, F: np.ndarray, field: np.ndarray, n: int) -> np.ndarray:
+        """Validated :meth:`face_field_indices`: (nV,) int64, n × index per vertex."""
+        op = f"face_field_indices[n={n}]"
+        if not self.supports(op):
+            raise UnsupportedOperator(self.name, op, self.reason_unsupported(op))
+        out = np.asarray(self.face_field_indices(V, F, field, n))
+        if out.shape != (V.shape[0],) or not np.issubdtype(out.dtype, np.integer):
+            raise AdapterOutputError(f"{self.name}.{op} must be ({V.shape[0]},) integers")
+        return out.astype(np.int64)
+
     # -- uniform, validated access used by the checks ----------------------------------------
     def evaluate(self, operator: str, V: np.ndarray, F: np.ndarray):
         """Evaluate a canonical operator and validate its type and shape.
@@ -202,6 +235,8 @@ class Implementation:
             return _face_output(getattr(self, operator)(V, F), V, F, self.name, operator)
         if operator in VERTEX_OPERATORS:
             return _vertex_output(self, operator, V, F)
+        if operator in FACE_CONNECTION_OPERATORS and not operator.startswith("face_field_"):
+            return _face_connection_output(self, operator, V, F)
         raise ValueError(f"unknown operator {operator!r}; expected one of {OPERATORS}")
 
 
@@ -255,6 +290,27 @@ def _vertex_output(impl: "Implementation", operator: str, V: np.ndarray, F: np.n
         return out.astype(np.int64)
     if not sp.issparse(out) or out.shape != (nV, nV):
         raise AdapterOutputError(f"{impl.name}.{operator} must be a ({nV}, {nV}) scipy.sparse matrix")
+    if out.dtype != np.complex128:
+        raise AdapterOutputError(f"{impl.name}.{operator} has dtype {out.dtype}, expected complex128")
+    return sp.csr_matrix(out)
+
+
+def _face_connection_output(impl: "Implementation", operator: str, V: np.ndarray, F: np.ndarray):
+    nV, nF = V.shape[0], F.shape[0]
+    if operator == "face_vertex_holonomy":
+        out = np.asarray(impl.face_connection_operator(V, F, "vertex_holonomy", None), dtype=np.float64)
+        if out.shape != (nV,):
+            raise AdapterOutputError(f"{impl.name}.{operator} has shape {out.shape}, expected ({nV},)")
+        return out
+    name, n = operator[len("face_"):-1].split("[n=")
+    out = impl.face_connection_operator(V, F, name, int(n))
+    if name == "smoothest_indices":
+        out = np.asarray(out)
+        if out.shape != (nV,) or not np.issubdtype(out.dtype, np.integer):
+            raise AdapterOutputError(f"{impl.name}.{operator} must be ({nV},) integers")
+        return out.astype(np.int64)
+    if not sp.issparse(out) or out.shape != (nF, nF):
+        raise AdapterOutputError(f"{impl.name}.{operator} must be a ({nF}, {nF}) scipy.sparse matrix")
     if out.dtype != np.complex128:
         raise AdapterOutputError(f"{impl.name}.{operator} has dtype {out.dtype}, expected complex128")
     return sp.csr_matrix(out)

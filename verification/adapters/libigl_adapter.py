@@ -32,6 +32,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import UnsupportedOperator
 from .base import Implementation, mass_key
 
 
@@ -39,7 +40,12 @@ class LibiglAdapter(Implementation):
     name = "libigl"
     description = "libigl Python bindings (igl.cotmatrix, igl.massmatrix, igl.gaussian_curvature)"
 
-    def __init__(self) -> None:
+    def __init__(self, cross_field: bool = False) -> None:
+        """``cross_field=True`` also exposes ``face_field_indices[n=4]`` (libigl's cross-field
+        singularities as libigl reports them: modulo 4, see :meth:`face_field_indices`). Off by
+        default because no convention mapping exists, so it fails Poincaré–Hopf by design; the
+        factory :func:`cross_field_subject` runs it as a subject (``--impl
+        verification.adapters.libigl_adapter:cross_field_subject``)."""
         import igl
 
         self._igl = igl
@@ -60,10 +66,18 @@ class LibiglAdapter(Implementation):
                 "face_gradient",
                 "cr_laplacian",
                 "cr_mass_matrix",
+                *(("face_field_indices[n=4]",) if cross_field else ()),
             }
         )
         self.unsupported_reasons = {
             "cr_gradient": "libigl has no Crouzeix-Raviart gradient operator",
+            **{f"face_field_indices[n={k}]": "libigl's cross-field tools (comb_cross_field, "
+               "cross_field_mismatch, find_cross_field_singularities) handle n = 4 only"
+               for k in (1, 2, 6)},
+            "face_field_indices[n=4]": (
+                "libigl's find_cross_field_singularities reports the mismatch sum modulo 4 "
+                "(0..3): the signed index cannot be mapped; run the subject "
+                "verification.adapters.libigl_adapter:cross_field_subject for the finding"),
             mass_key("voronoi"): (
                 "libigl has no signed circumcentric mass; its MASSMATRIX_TYPE_VORONOI is "
                 "Meyer's mixed area and is checked as kind 'mixed'"
@@ -152,3 +166,27 @@ class LibiglAdapter(Implementation):
 
     def cr_mass_matrix(self, V, F) -> sp.csr_matrix:
         return self._cr(V, F, self._igl.crouzeix_raviart_massmatrix)
+
+    def face_field_indices(self, V, F, field, n: int):
+        """libigl's cross-field singularities (n = 4 only): comb the cross (PD1 = field,
+        PD2 = n × field), integer mismatch per face edge, then ``singularityIndex`` per vertex,
+        returned as libigl reports it (no convention can be mapped: libigl keeps the mismatch sum
+        modulo 4, so the sign and the lift of the index are lost)."""
+        if n != 4:
+            raise UnsupportedOperator(self.name, f"face_field_indices[n={n}]")
+        V, F = self._args(V, F)
+        pd1 = np.ascontiguousarray(field, dtype=np.float64)
+        nrm = self._igl.per_face_normals(V, F)
+        pd2 = np.ascontiguousarray(np.cross(nrm, pd1))
+        c1, c2 = self._igl.comb_cross_field(V, F, pd1, pd2)
+        mismatch = self._igl.cross_field_mismatch(V, F, c1, c2, True)
+        _, index = self._igl.find_cross_field_singularities(V, F, mismatch)
+        return np.asarray(index, dtype=np.int64)
+
+
+def cross_field_subject() -> LibiglAdapter:
+    """libigl with its cross-field singularity tools exposed (``face_field_indices[n=4]``), for
+    ``--impl verification.adapters.libigl_adapter:cross_field_subject``."""
+    a = LibiglAdapter(cross_field=True)
+    a.name = "libigl-crossfield"
+    return a

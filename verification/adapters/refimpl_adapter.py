@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .base import INTEGER_OPERATORS, MASS_KINDS, VERTEX_OPERATORS, Implementation, mass_key
+from .base import (FACE_CONNECTION_OPERATORS, INTEGER_OPERATORS, MASS_KINDS, VERTEX_OPERATORS,
+                   Implementation, mass_key)
 
 
 class RefimplAdapter(Implementation):
@@ -45,6 +46,8 @@ class RefimplAdapter(Implementation):
             provides.update({"face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix"})
         if getattr(refimpl, "vertex", None) is not None:
             provides.update(VERTEX_OPERATORS)
+        if face is not None and hasattr(face, "smoothest_field"):
+            provides.update(FACE_CONNECTION_OPERATORS)
         self.provides = frozenset(provides)
 
     def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
@@ -125,3 +128,28 @@ class RefimplAdapter(Implementation):
         if name == "smoothest_indices":
             return vx.index_numerators(m, vx.smoothest_field(m, n)[0], n)
         return super().vertex_operator(V, F, name, n)
+
+    # -- face-based connection (refimpl.face, notes Part I §5–§6) ------------------------------
+    def face_connection_operator(self, V, F, name: str, n):
+        fc = self._refimpl.face
+        m = self.mesh(V, F)
+        if name == "vertex_holonomy":
+            return fc.vertex_holonomy(m)
+        if name == "nfield_energy":
+            return fc.nfield_energy(m, n, weights=self._face_weights(m))
+        if name == "smoothest_indices":
+            u, _ = fc.smoothest_field(m, n, weights=self._face_weights(m))
+            return fc.index_numerators(m, u, n)
+        return super().face_connection_operator(V, F, name, n)
+
+    def _face_weights(self, m):
+        # DEC weights |e|/|e*| need locally Delaunay edges; elsewhere the uniform weights
+        # (still a valid connection energy, so indices and Poincaré–Hopf are unaffected)
+        try:
+            self._refimpl.face.dual_edge_weights(m)
+            return "dec"
+        except self._refimpl.face.ConnectionError_:
+            return "uniform"
+
+    def face_field_indices(self, V, F, field, n: int):
+        return self._refimpl.face.index_numerators(self.mesh(V, F), field, n)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import fnmatch
 
 from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
+from . import face_connection
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -18,6 +19,7 @@ ALL_CHECKS: list[Check] = [
     *parity.CHECKS,
     *convergence.CHECKS,
     *face.CHECKS,
+    *face_connection.CHECKS,
     *edge.CHECKS,
     *vertex.CHECKS,
     *closed_form.CHECKS,
