@@ -263,3 +263,15 @@ def test_poincare_hopf_trivial_connection_on_shared_meshes(shared_meshes, name, 
     idx = face.singularity_index(m, field, 4)
     assert sum(idx, Fraction(0)) == chi == m.euler_characteristic
     assert {int(v): x for v, x in enumerate(idx) if x != 0} == {v: k for v, k in sing.items() if k != 0}
+
+
+def test_errata_E21_deviation_sum_needs_the_holonomy():
+    """Part I §6 says the deviation angles around a vertex sum to 2πm. They sum to
+    2πm − nκ_v: exact modulo 2π after adding nκ_v, and visibly not a multiple of 2π at curved
+    vertices without it (icosphere(2): κ_v ≈ 0.06 rad at every vertex)."""
+    m = families.icosphere(2)
+    for n in (1, 4):
+        u, _ = face.smoothest_field(m, n)
+        s = face.vertex_incidence(m) @ face.deviation_angles(m, u, n)
+        assert np.abs(face.wrap_angle(s + n * m.angle_defects)).max() < 1e-12
+        assert np.abs(face.wrap_angle(s)).min() > 0.5 * n * np.abs(m.angle_defects).min()
