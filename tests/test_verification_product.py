@@ -321,3 +321,30 @@ def test_report_fits_residuals_plots_and_side_by_side(tmp_path):
     assert all(p.stat().st_size > 1000 for p in plots)
     md = write_markdown(payload, tmp_path, plots).read_text()
     assert "## Side by side" in md and "![study_convergence.x_a]" in md
+
+
+def test_toml_manifest_one_based_faces_and_integer_values(tmp_path):
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    K = np.array([np.pi / 2, 3 * np.pi / 4, 3 * np.pi / 4])  # π − θ at the three corners
+    sio.mmwrite(tmp_path / "V.mtx", V)
+    sio.mmwrite(tmp_path / "F.mtx", np.array([[1, 2, 3]]))  # 1-based (Julia/Fortran)
+    sio.mmwrite(tmp_path / "K.mtx", K.reshape(3, 1))
+    (tmp_path / "manifest.toml").write_text(
+        'format = "refimpl-operators/1"\nimplementation = "hand"\n\n[[meshes]]\nname = "tri"\n'
+        'vertices = "V.mtx"\nfaces = { file = "F.mtx", index_base = 1 }\n\n'
+        '[meshes.operators]\nangle_defect = { file = "K.mtx" }\ngenus = { value = 0 }\n')
+    impl = FileAdapter(tmp_path)
+    assert impl.name == "file:hand"
+    F0 = np.array([[0, 1, 2]])
+    np.testing.assert_array_equal(impl.evaluate("angle_defect", V, F0), K)
+    assert impl.evaluate("genus", V, F0) == 0
+    assert not impl.supports("cotan_laplacian")
+    from verification.errors import UnsupportedOperator
+
+    with pytest.raises(UnsupportedOperator, match="no mesh"):
+        impl.evaluate("genus", V, np.array([[0, 2, 1]]))
+    (tmp_path / "manifest.toml").write_text(
+        (tmp_path / "manifest.toml").read_text().replace("genus = { value = 0 }",
+                                                         "genus = { value = 0.5 }"))
+    with pytest.raises(FileAdapterError, match="integer 'value'"):
+        FileAdapter(tmp_path)
