@@ -6,8 +6,9 @@ div/curl, CR Laplacian vs ``igl.crouzeix_raviart_cotmatrix``, and the Hodge deco
 Level 8 of the icosphere has 1,310,720 faces. Operators are timed on a validated TriMesh whose
 cached geometry is cleared before each run (a fresh ``TriMesh`` from the same arrays); the P1
 gradient needs only ``V`` and ``F``, as ``igl.grad`` does, so the gradient ratio is like for
-like. The decomposition is timed separately (``--decomp-level``, default 8 as well): its cost
-is the two sparse factorizations (``splu``, nV and nE unknowns), reported on their own. Best
+like. The decomposition is timed separately (``--decomp-level``, default 7 = 327,680 faces:
+at level 8 SuperLU's fill for the 2M-unknown CR system is the limit); its cost is the two sparse
+factorizations (``splu``, nV and nE unknowns), reported on their own with ``--breakdown``. Best
 of ``repeat`` runs; answers are compared with libigl before anything is timed.
 """
 
@@ -38,9 +39,11 @@ def best_of(fn, repeat: int) -> float:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", type=int, default=8)
-    ap.add_argument("--decomp-level", type=int, default=8)  # 1.3M faces; splu fill is the limit
+    ap.add_argument("--decomp-level", type=int, default=7)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--breakdown", action="store_true",
+                    help="factor the two systems again on their own (doubles the decomposition time)")
     args = ap.parse_args(argv)
 
     m0 = families.icosphere(args.level)
@@ -66,6 +69,7 @@ def main(argv=None) -> dict:
     out["grad_refimpl_s"] = best_of(lambda: face.gradient_operator(next(it)), args.repeat)
     out["grad_igl_s"] = best_of(lambda: igl.grad(V, F), args.repeat)
     out["grad_ratio"] = out["grad_refimpl_s"] / out["grad_igl_s"]
+    print({k: out[k] for k in ("grad_refimpl_s", "grad_igl_s", "grad_ratio")}, flush=True)
 
     m = fresh()
     m.face_edges, m.edge_faces, m.face_normals  # topology + normals once (shared by all below)
@@ -95,6 +99,12 @@ def main(argv=None) -> dict:
     t = time.perf_counter()
     res = dec.decompose(ud)
     t_solve = time.perf_counter() - t
+    uu = face.inner_product(md, ud, ud)
+    out.update({"decomp_faces": md.n_faces, "decomp_setup_s": t_setup, "decomp_solve_s": t_solve,
+                "orthogonality": abs(face.inner_product(md, res.gradient, res.rotated_gradient)) / uu})
+    print({k: out[k] for k in ("decomp_faces", "decomp_setup_s", "decomp_solve_s")}, flush=True)
+    if not args.breakdown:
+        return _finish(out, args)
     # the factorizations alone, for the breakdown
     from scipy.sparse.linalg import splu
     Lv = refimpl.cotan_laplacian(md).tocsr()[1:, 1:].tocsc()
@@ -105,11 +115,12 @@ def main(argv=None) -> dict:
     t = time.perf_counter()
     splu(Lc, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     t_fe = time.perf_counter() - t
-    uu = face.inner_product(md, ud, ud)
-    out.update({"decomp_faces": md.n_faces, "decomp_setup_s": t_setup, "decomp_solve_s": t_solve,
-                "factor_vertex_s": t_fv, "factor_edge_s": t_fe,
-                "factor_share": (t_fv + t_fe) / (t_setup + t_solve),
-                "orthogonality": abs(face.inner_product(md, res.gradient, res.rotated_gradient)) / uu})
+    out.update({"factor_vertex_s": t_fv, "factor_edge_s": t_fe,
+                "factor_share": (t_fv + t_fe) / (t_setup + t_solve)})
+    return _finish(out, args)
+
+
+def _finish(out, args):
     for k, v in out.items():
         print(f"{k:24s} {v:.4g}" if isinstance(v, float) else f"{k:24s} {v}")
     if args.json:
