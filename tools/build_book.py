@@ -50,6 +50,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -378,8 +379,10 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
             cell.outputs.append(nbformat.v4.new_output("display_data", data={mime: data},
                                                        metadata={"refimpl_file": name}))
 
-    # IPC sockets in the work folder: no TCP port, and no "running over TCP" warning per kernel.
-    km = KernelManager(kernel_name="refimpl-book", transport="ipc", ip=str(work / "kernel"))
+    # IPC sockets: no TCP port, and no "running over TCP" warning per kernel. They live in a
+    # short temporary folder because a Unix socket path is limited to about 107 bytes.
+    sock_dir = tempfile.mkdtemp(prefix="rbk-")
+    km = KernelManager(kernel_name="refimpl-book", transport="ipc", ip=os.path.join(sock_dir, "k"))
     client = NotebookClient(nb, km=km, timeout=timeout, kernel_name="refimpl-book", allow_errors=False,
                             resources={"metadata": {"path": str(Path(path).resolve().parent)}},
                             on_cell_start=on_start, on_cell_executed=on_done)
@@ -393,6 +396,7 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
             finally:
                 if km.has_kernel:  # we own this manager, so nbclient leaves the kernel to us
                     km.shutdown_kernel(now=True)
+                shutil.rmtree(sock_dir, ignore_errors=True)
     except (CellExecutionError, CellTimeoutError, DeadKernelError) as exc:
         idx = state["cell"]
         cell = nb.cells[idx] if idx is not None else None
