@@ -225,6 +225,16 @@ def test_bad_marker_is_a_build_error_before_execution(tmp_path, capsys, body, me
     assert "92_bad.py cell 0" in err and message in err
 
 
+def test_refuses_to_overwrite_a_folder_that_is_not_a_book(tmp_path, capsys):
+    keep = tmp_path / "precious"
+    keep.mkdir()
+    (keep / "notes.txt").write_text("mine")
+    code = build_book.main(["--out", str(keep), "--build-dir", str(tmp_path / "build"),
+                            "--chapter", str(ROOT / "chapters" / "00_primer.py")])
+    assert code == 1 and "is not empty and holds no previous book" in capsys.readouterr().err
+    assert (keep / "notes.txt").read_text() == "mine"
+
+
 def test_tex_conversion_errors_name_the_cell():
     with pytest.raises(build_book.BuildError, match=r"here: TeX command\(s\) \['\\\\nosuchcommand'\]"):
         build_book.render_math("a $\\nosuchcommand x$ b", "here", build_book.MathCounter())

@@ -1023,6 +1023,10 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     out, build_dir = out.resolve(), build_dir.resolve()
     if build_dir == ROOT or ROOT.is_relative_to(build_dir) or out == ROOT or ROOT.is_relative_to(out):
         raise BuildError("--out and --build-dir must not be the repository or contain it")
+    # mdBook empties its destination: refuse a non-empty folder that is not a previous book.
+    if out.is_dir() and any(out.iterdir()) and not (out / "book-manifest.json").is_file():
+        raise BuildError(f"--out {out} is not empty and holds no previous book (book-manifest.json); "
+                         "choose a new or empty folder")
     if build_dir.exists():
         shutil.rmtree(build_dir)
     src_dir = build_dir / "src"
