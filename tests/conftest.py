@@ -4,6 +4,12 @@
 import os
 from pathlib import Path
 
+# Threaded OpenBLAS makes the small sparse eigen-solves of the tests an order of magnitude
+# slower on a 2-core machine; one thread unless the caller chose otherwise. (Set before numpy
+# is imported by any test module.)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import pytest
 
 SHARED_MESHES = Path(

@@ -46,7 +46,7 @@ def monkeypatch_module():
 def test_regen_check_passes():
     proc = subprocess.run(
         [sys.executable, str(ROOT / "tools" / "regen.py"), "--check"],
-        cwd=ROOT, capture_output=True, text=True, timeout=45,
+        cwd=ROOT, capture_output=True, text=True, timeout=240,  # hang guard only
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
