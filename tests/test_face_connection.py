@@ -154,3 +154,41 @@ def test_holonomy_is_independent_of_the_face_frames():
     a = np.random.default_rng(2).standard_normal(m.n_faces)
     assert np.abs(g.cycles.T @ (D @ a)).max() < 1e-12
     assert np.abs(face.vertex_incidence(m) @ (D @ a)).max() < 1e-12
+
+
+def _frustum(N=24, rows=6, R0=1.0, R1=0.5, H=0.8):
+    """Lateral surface of a truncated N-sided pyramid (apex above the axis): every quad is a
+    planar trapezoid, split into two triangles; two boundary loops. Returns mesh and apex."""
+    t = 2 * np.pi * np.arange(N) / N
+    s = np.linspace(0, 1, rows + 1)
+    r = R0 + (R1 - R0) * s
+    V = np.concatenate([np.stack([rr * np.cos(t), rr * np.sin(t), np.full(N, H * ss)], 1)
+                        for rr, ss in zip(r, s)])
+    i, j = np.meshgrid(np.arange(rows), np.arange(N), indexing="ij")
+    a, b = i * N + j, i * N + (j + 1) % N
+    c, d = a + N, b + N
+    F = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3), np.stack([a, d, c], -1).reshape(-1, 3)])
+    apex = np.array([0.0, 0.0, H * R0 / (R0 - R1)])
+    return TriMesh(V, F), apex, R0, N
+
+
+def test_generator_holonomy_around_a_pyramid_frustum_is_the_apex_defect():
+    """Hand computation: the frustum is part of an N-sided pyramid; transport around the tube
+    turns a vector by the apex angle defect 2π − N·(apex angle of one lateral triangle),
+    whichever dual cycle around the tube the tree–cotree construction picked."""
+    m, apex, R0, N = _frustum()
+    g = face.dual_generators(m)
+    assert g.cycles.shape[1] == 1 and m.n_boundary_loops == 2
+    p0 = np.array([R0, 0.0, 0.0])
+    p1 = np.array([R0 * np.cos(2 * np.pi / N), R0 * np.sin(2 * np.pi / N), 0.0])
+    a, b = p0 - apex, p1 - apex
+    defect = 2 * np.pi - N * np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b))
+    h = face.cycle_holonomy(m, g)[0]
+    # the cycle's orientation is not fixed by the construction: ±defect
+    assert min(abs(face.wrap_angle(h - defect)), abs(face.wrap_angle(h + defect))) < 1e-12
+    assert abs(defect) > 0.3  # not a trivially flat case
+
+    # the vertex loops carry no curvature here (every interior vertex is flat: 4 planar
+    # trapezoid corners and 2 triangle corners in one developable strip)
+    inner = ~np.asarray(m.is_boundary_vertex)
+    assert np.abs(m.angle_defects[inner]).max() < 1e-12

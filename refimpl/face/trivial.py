@@ -179,8 +179,8 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     winv = dual_edge_weights(mesh) if norm == "dec" else np.ones(A.shape[1])
     Wi = sps.csr_matrix((winv, np.arange(len(winv)), np.arange(len(winv) + 1)),
                         shape=(len(winv), len(winv)))
-    S = (A @ Wi @ A.T).tocsc()
-    lu = sla.splu(S, permc_spec="MMD_AT_PLUS_A")
+    S = (A @ Wi @ A.T).tocsc()  # SPD: diagonal pivots in symmetric mode (no partial pivoting)
+    lu = sla.splu(S, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     phi = Wi @ (A.T @ lu.solve(b))
     # transport along the dual spanning tree: D_T a = (ρ + φ)_T with a_root = 0
     D = dual_incidence(mesh)
