@@ -18,14 +18,20 @@ These catch a dual-area mix-up (barycentric for circumcentric, Meyer's rule miss
 integral identity does: all three lumped masses have the same total area and are not exact
 for the first moment. Off-diagonal entries must be zero (measured as part of the deviation).
 
-Tolerance (per entry, then the maximum ratio is compared with 1): ``64 ε Σ c (1 + |cot|)``
-summed over the entry's contributions ``c·cot`` (``c = 1/2`` for ⋆1, ``|e|²/8`` for the
-circumcentric areas; ``|term|`` for area terms without cotangent). A cotangent computed as
-``(u·v)/|u×v|`` carries an *absolute* error ≈ ε(1 + |cot|): the dot product cancels near 90°
-(absolute error ε|u||v|) and the cross product loses digits on needle triangles. The bound is
-absolute, not relative to the entry, because ⋆1 = (cot α + cot β)/2 cancels on nearly
-co-circular edge pairs (α + β ≈ π). 64 covers the few operations per term and the summation
-order of an assembly.
+Tolerance (per entry, then the maximum ratio is compared with 1): ``64 ε Σ s·κ_t`` summed over
+the entry's contributions from triangles t, with ``κ_t = 1 + max_k |cot θ_k|`` the
+conditioning of t and ``s`` the size of the contribution: ``|term|`` for area terms
+(``|t|/3``, Meyer's ``|t|/2``, ``|t|/4``, ``1/|t|``, ``2a_e/|e|²``) and ``c (1 + |cot|)`` for a
+cotangent term ``c·cot`` (``c = 1/2`` for ⋆1, ``|e|²/8`` for circumcentric areas). Why: the
+area ``|u×v|/2`` has relative error ≈ ε/sin θ ≤ ε κ_t on a needle triangle (and a Heron-type
+formula elsewhere is conditioned alike); a cotangent ``(u·v)/|u×v|`` has absolute error
+≈ ε(1 + |cot|)·κ_t (dot-product cancellation near 90°, cross-product loss near 0° or 180°).
+The bound is absolute, not relative to the entry, because ⋆1 = (cot α + cot β)/2 cancels on
+nearly co-circular edge pairs (α + β ≈ π). 64 covers the few operations per term and the
+summation order of an assembly. Measured: ≤ 0.35 of the bound for refimpl, libigl,
+gpytoolbox and potpourri3d on camelhead.off (needles up to 177°), stanford-bunny.obj and
+delaunay-sphere-2000; without κ_t, correct implementations differed by up to 20× the bound
+there (3e-13 relative on needle triangles).
 """
 
 from __future__ import annotations
@@ -51,14 +57,20 @@ def _geometry(V, F):
     return cot, opp2, area
 
 
+def _kappa(cot: np.ndarray) -> np.ndarray:
+    """(nF,) conditioning κ_t = 1 + max_k |cot θ_k| of each triangle."""
+    return 1.0 + np.abs(cot).max(axis=1)
+
+
 def lumped_mass(V, F, kind: str) -> tuple[np.ndarray, np.ndarray]:
     """(A, S): closed-form diagonal mass of ``kind`` (nV,) in area units and the per-vertex
     absolute error scale ``S`` (see module docstring)."""
     nV = len(V)
     cot, opp2, area = _geometry(V, F)
+    kappa = _kappa(cot)[:, None]
     if kind == "barycentric":
         term = np.repeat(area[:, None] / 3, 3, axis=1)
-        scale = np.abs(term)
+        scale = np.abs(term) * kappa
     else:
         # corner k: edges (k, k+1) and (k, k−1); |e_{k,k+1}|² = opp2[k−1], cot at k−1 ...
         e_next2 = np.roll(opp2, 1, axis=1)    # |e_{k,k+1}|² is opposite corner k−1
@@ -67,13 +79,13 @@ def lumped_mass(V, F, kind: str) -> tuple[np.ndarray, np.ndarray]:
         cot_next = np.roll(cot, -1, axis=1)   # angle at k+1 faces edge (k, k−1)
         t1, t2 = e_next2 * cot_prev / 8, e_prev2 * cot_next / 8
         term = t1 + t2
-        scale = (e_next2 * (1 + np.abs(cot_prev)) + e_prev2 * (1 + np.abs(cot_next))) / 8
+        scale = kappa * (e_next2 * (1 + np.abs(cot_prev)) + e_prev2 * (1 + np.abs(cot_next))) / 8
         if kind == "mixed":
             obtuse_corner = cot < 0
             obtuse = obtuse_corner.any(axis=1)
             alt = np.where(obtuse_corner, area[:, None] / 2, area[:, None] / 4)
             term = np.where(obtuse[:, None], alt, term)
-            scale = np.where(obtuse[:, None], alt, scale)
+            scale = np.where(obtuse[:, None], alt * kappa, scale)
         elif kind != "voronoi":
             raise ValueError(f"no closed form for lumped mass kind {kind!r}")
     A = np.bincount(F.ravel(), term.ravel(), minlength=nV)
@@ -92,15 +104,18 @@ def star1(V, F, kind: str) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     idx = np.searchsorted(keys, (lo * n + hi).ravel())
     nE = len(E)
+    kappa = _kappa(cot)
     if kind == "circumcentric":
         term = (cot / 2).ravel()
-        scale = (1 + np.abs(cot.ravel())) / 2
+        scale = ((1 + np.abs(cot)) / 2 * kappa[:, None]).ravel()
         return (np.bincount(idx, term, minlength=nE), np.bincount(idx, scale, minlength=nE))
     if kind == "barycentric":
         a_e = np.bincount(idx, np.repeat(area / 3, 3), minlength=nE)
+        k_e = np.zeros(nE)
+        np.maximum.at(k_e, idx, np.repeat(kappa, 3))
         l2 = np.sum((V[E[:, 1]] - V[E[:, 0]]) ** 2, axis=1)
         val = 2 * a_e / l2
-        return val, np.abs(val)
+        return val, np.abs(val) * k_e
     raise ValueError(f"no closed form for ⋆1 kind {kind!r}")
 
 
@@ -130,7 +145,7 @@ class _ClosedForm(Check):
                          message=f"worst entry {worst}: {d[worst]:.17g} vs closed form "
                                  f"{expected[worst]:.17g}" if r > 1 else "",
                          details={"worst_index": worst, "n_entries": len(expected),
-                                  "unit": "max |Δ| / (64 ε Σ c(1+|cot|))"})
+                                  "unit": "max |Δ| / (64 ε Σ s κ_t), see module docstring"})
 
 
 class LumpedMassClosedForm(_ClosedForm):
@@ -178,9 +193,9 @@ class StarClosedForm(_ClosedForm):
         elif op.startswith("dec_star1"):
             expected, scale = star1(V, F, op[len("dec_star1["):-1])
         else:
-            _, _, area = _geometry(V, F)
+            cot, _, area = _geometry(V, F)
             expected = 1.0 / area
-            scale = np.abs(expected) * 4  # 1/|t|: a few roundings in |t|
+            scale = np.abs(expected) * _kappa(cot)
         return self._result(case, impl, params, A, expected, scale)
 
 
