@@ -246,6 +246,14 @@ K_int
 # `(L f)_i = Σ_j ½(cot α + cot β)(f_i − f_j)`, with the positive sign chosen
 # in §3 above. The Dirichlet energy of `f` is `½ fᵀ L f`.
 #
+# ```eq 11
+# tex: (L f)_i = \sum_{j} \tfrac12 \left(\cot\alpha_{ij} + \cot\beta_{ij}\right) (f_i - f_j), \quad L_{ij} = \int_M \nabla\phi_i \cdot \nabla\phi_j \, dA
+# code: refimpl.scalar.cotan_laplacian, refimpl._generated.p1.p1_stiffness_from_lengths
+# check: identity.laplacian_constant_kernel, identity.laplacian_symmetry, identity.embedding_dirichlet_energy, parity.cotan_laplacian
+# test: tests/test_scalar.py::test_dirichlet_energy_of_linear_function, tests/test_scalar.py::test_laplacian_kernel_and_symmetry, tests/test_scalar.py::test_positive_semidefinite_dense, tests/test_conventions.py::test_laplacian_sign_versus_libigl, tests/test_conventions.py::test_single_triangle_operators
+# note: positive semi-definite stiffness matrix (minus igl.cotmatrix), assembled per face from the sympy-derived P1 element; the Dirichlet energy is half of f^T L f (errata E5)
+# ```
+#
 # ### Circumcentric (Voronoi) dual areas
 #
 # The diagonal mass of DEC (the Hodge star on 0-forms, Part II) gives vertex k
