@@ -113,6 +113,14 @@ if CHECKS:
 # notes, once its typo is fixed (`∇u = ∂u + F ∂̄u`; the notes print `∂` twice):
 # with `∂u = ½(I div u + J curl u)` and `∂̄u = ½(I div(Fu) + J curl(Fu))`, the
 # product `F ∂̄u` produces exactly `F J curl(Fu)`.
+#
+# ```eq 4
+# tex: \nabla \mathbf{u} = \tfrac12 \left[ I\, \nabla\cdot\mathbf{u} + J\, \nabla\times\mathbf{u} + F\, \nabla\cdot(F\mathbf{u}) + F J\, \nabla\times(F\mathbf{u}) \right] = \partial\mathbf{u} + F\,\bar{\partial}\mathbf{u}
+# code: refimpl.vertex.basis.derivative_parts, refimpl.vertex.basis.covariant_derivative
+# test: tests/test_conventions.py::test_primer_chapter, tests/test_vertex_basis.py::test_div_curl_of_planar_fields
+# cell: next
+# note: corrected form (errata E2, E2b): the last term carries F J = -J F, and the second line reads F times the conjugate derivative; G[r, c] = du_r/dx_c, counter-clockwise curl
+# ```
 
 # %%
 if CHECKS:
@@ -167,6 +175,15 @@ if CHECKS:
 # `E_D = ½E_A + E_H`. In complex terms the consistent constants are
 # `E_A = 2∫|∂_z u|²`, `E_H = 2∫|∂_z̄ u|²`, `E_D = ∫(|∂_z u|² + |∂_z̄ u|²)`
 # (erratum E3). We check pointwise, then integrate over the unit square.
+#
+# ```eq 5
+# tex: E_D(\mathbf{u}) = \tfrac12 \int_M |\nabla\mathbf{u}|^2 dA = \tfrac12 (E_A + E_H), \quad E_A = \tfrac12 \int_M \left[(\nabla\cdot\mathbf{u})^2 + (\nabla\times\mathbf{u})^2\right] dA, \quad E_H = \int_M \|\bar{\partial}\mathbf{u}\|_F^2 dA = \tfrac12 \int_M \left[(\nabla\cdot F\mathbf{u})^2 + (\nabla\times F\mathbf{u})^2\right] dA
+# code: refimpl.vertex.basis.energies
+# check: vertex.laplacian_psd
+# test: tests/test_conventions.py::test_primer_chapter, tests/test_vertex_basis.py::test_energies_eq5_and_eq6_on_a_closed_surface
+# cell: next
+# note: constants as in errata E3: E_H uses the Frobenius norm of the 2x2 matrix of the conjugate derivative (with the complex modulus the split would be E_D = E_A/2 + E_H)
+# ```
 
 # %%
 if CHECKS:
@@ -207,6 +224,14 @@ if CHECKS:
 # unit square, side by side, and then for a compactly supported field (a
 # polynomial times the bump `(1−x²)²(1−y²)²` on `[−1, 1]²`), where the boundary
 # term vanishes and the two energies agree.
+#
+# ```eq 6
+# tex: E_A(\mathbf{u}) - E_H(\mathbf{u}) = \oint_{\partial M} \mathbf{u} \times \partial_s \mathbf{u} \, ds + \int_M K |\mathbf{u}|^2 dA
+# code: refimpl.vertex.basis.energies
+# test: tests/test_conventions.py::test_primer_chapter, tests/test_vertex_basis.py::test_energies_eq5_and_eq6_on_a_closed_surface
+# cell: next
+# note: corrected boundary term (errata E4): a counter-clockwise line integral of u crossed with its arclength derivative; the plus sign of the curvature term is confirmed on curved surfaces (errata E18), this chapter checks the flat case K = 0
+# ```
 
 # %%
 if CHECKS:
