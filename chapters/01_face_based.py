@@ -74,6 +74,13 @@ if DEMO:
 # product weighted by the face area, `⟨⟨u, v⟩⟩ = Σ_t |t| ⟨u_t, v_t⟩`. As a
 # matrix on the flattened `(3 nF,)` layout (row `3 f + c` holds component `c`
 # of face `f`) it is `M_F = diag(|t|, |t|, |t|, …)`: `face.face_mass(mesh)`.
+#
+# ```eq 7
+# tex: \langle\langle \mathbf{u}, \mathbf{v} \rangle\rangle = \sum_t \langle \mathbf{u}_t, \mathbf{v}_t \rangle \, |t| = \mathbf{u}^\top M_F \mathbf{v}
+# code: refimpl.face.inner_product, refimpl.face.face_mass, refimpl.face.frame_mass
+# test: tests/test_face_frames.py::test_sparse_layouts_agree_with_arrays
+# note: area-weighted L2 inner product of face fields; M_F acts on the flattened (3 nF,) layout, frame_mass on 2 nF frame coordinates
+# ```
 
 # %%
 if DEMO:
@@ -157,6 +164,14 @@ M_cr_int
 # stiffness is `4 ×` the P1 stiffness: its off-diagonal entry between local
 # edges `a` and `b` is `−2 cot θ_c`, `c` the corner where they meet, which is
 # Eq. 10 read as a matrix (positive semi-definite, like Eq. 11).
+#
+# ```eq 10
+# tex: [\Delta f]_{ij} = \sum_{t_{ijk} \supset e_{ij}} 2\cot\alpha_{ijk}\,(f_{ij} - f_{jk}) + 2\cot\alpha_{kij}\,(f_{ij} - f_{ki}), \quad L_e = G_{cr}^\top M_F G_{cr}
+# code: refimpl.face.cr_laplacian, refimpl._generated.cr.cr_stiffness, refimpl.face.cr_gradient_operator
+# check: face.cr_laplacian_galerkin, parity.cr_laplacian, face.cr_sphere_spectrum
+# test: tests/test_face_operators.py::test_laplacians_eq10_eq11_eq12, tests/test_face_operators.py::test_libigl_parity, tests/test_face_codegen.py::test_cr_kernels_hand_values
+# note: Crouzeix-Raviart stiffness, positive semi-definite; four times the P1 element stiffness since the CR gradient is -2 times the hat gradient
+# ```
 #
 # In edge vectors `e_k = p_{k+2} − p_{k+1}` (chapter 00): `K_ab = e_a·e_b / |t|`,
 # `M_ab = |t| δ_ab / 3`, `∇ψ_k = −(a × b) × e_k / |a × b|² · 2 = −n × e_k / |t|`.
@@ -322,6 +337,38 @@ if DEMO:
 # vertex operators: `Aᵀ L_e A = L`, `Aᵀ div_e = div_v`, `Aᵀ curl_e = curl_v` —
 # exactly as printed once `A = ½` and Eq. 9 carries its ½ (errata E6).
 #
+# ```eq 8
+# tex: [\nabla\cdot\mathbf{u}]_{ij} = \langle \mathbf{u}_{ijk}, \mathbf{n}_{ijk}\times\mathbf{e}_{ij} \rangle - \langle \mathbf{u}_{jil}, \mathbf{n}_{jil}\times\mathbf{e}_{ij} \rangle = -(G_{cr}^\top M_F \mathbf{u})_{ij}, \quad [\nabla\times\mathbf{u}]_{ij} = \langle \mathbf{u}_{jil}, \mathbf{e}_{ij} \rangle - \langle \mathbf{u}_{ijk}, \mathbf{e}_{ij} \rangle = (G_{cr}^\top M_F J \mathbf{u})_{ij}
+# code: refimpl.face.divergence_edge, refimpl.face.curl_edge
+# check: face.cr_laplacian_galerkin, face.mixed_curl_free
+# test: tests/test_face_operators.py::test_eq8_exact_and_eq9_twice_galerkin, tests/test_face_operators.py::test_single_triangle_literals, tests/test_face_operators.py::test_identities_closed_mesh_machine_precision
+# note: edge divergence and curl exactly as printed; they equal the weak (Galerkin) CR operators; a boundary edge keeps its one existing term
+# ```
+#
+# ```eq 9
+# tex: [\nabla\cdot\mathbf{u}]_i = -\tfrac12 \sum_{ijk \ni i} \langle \mathbf{u}_{ijk}, \mathbf{n}_{ijk}\times\mathbf{e}_{jk} \rangle = -(G^\top M_F \mathbf{u})_i, \quad [\nabla\times\mathbf{u}]_i = \tfrac12 \sum_{ijk \ni i} \langle \mathbf{u}_{ijk}, \mathbf{e}_{jk} \rangle = (G^\top M_F J \mathbf{u})_i
+# code: refimpl.face.divergence_vertex, refimpl.face.curl_vertex
+# check: face.mixed_curl_free
+# test: tests/test_face_operators.py::test_eq8_exact_and_eq9_twice_galerkin, tests/test_conventions.py::test_E1b_vertex_divergence_factor
+# note: corrected by the factor 1/2 (errata E1b): the Galerkin vertex operators, half of Eq. 9 as printed, so that minus div_v of the hat gradient is the cotan Laplacian of Eq. 11
+# ```
+#
+# ```eq 11
+# tex: [\Delta f]_i = \sum_{e_{ij} \ni v_i} \tfrac12 \left(\cot\alpha_{jki} + \cot\alpha_{ilj}\right) (f_i - f_j), \quad L = G^\top M_F G
+# code: refimpl.scalar.cotan_laplacian, refimpl.face.gradient_operator, refimpl.face.divergence_vertex
+# check: identity.laplacian_constant_kernel, identity.embedding_dirichlet_energy, parity.cotan_laplacian
+# test: tests/test_face_operators.py::test_laplacians_eq10_eq11_eq12, tests/test_scalar.py::test_dirichlet_energy_of_linear_function
+# note: positive semi-definite (minus libigl's cotmatrix); equals minus the Galerkin vertex divergence of the hat gradient (errata E1b)
+# ```
+#
+# ```eq 12
+# tex: [\nabla\times\mathbf{u}]_v = A^\top [\nabla\times\mathbf{u}]_e, \quad [\nabla\cdot\mathbf{u}]_v = A^\top [\nabla\cdot\mathbf{u}]_e, \quad L = A^\top L_e A, \quad A_{ij,i} = A_{ij,j} = \tfrac12
+# code: refimpl.face.averaging_operator, refimpl.face.cr_laplacian, refimpl.face.divergence_edge, refimpl.face.curl_edge
+# check: face.eq12_laplacian, face.cr_averaging
+# test: tests/test_face_operators.py::test_laplacians_eq10_eq11_eq12, tests/test_conventions.py::test_E1_averaging_operator_is_one_half
+# note: with the averaging operator A of entries 1/2 (errata E1; the notes print 1) and the Galerkin vertex operators, all three lines hold exactly as printed (errata E6)
+# ```
+#
 # *What is curl-free?* The notes state `∇ × ∇f = ∇·(J∇f) = 0` "for either"
 # kind of `f`. What holds is the mixed statement the Hodge decomposition needs:
 # a conforming gradient has a continuous tangential component across every
@@ -390,6 +437,22 @@ if DEMO:
 # right-hand sides are consistent (`1ᵀ div_v u = 0`), so pinning changes only the
 # constant. `h = u − ∇f − J∇g` is what is left.
 #
+# ```eq 13
+# tex: [\Delta f]_i = -[\nabla\cdot\mathbf{u}]_i \iff G^\top M_F G\, f = G^\top M_F \mathbf{u}
+# code: refimpl.face.hodge_decomposition, refimpl.face.gradient_operator, refimpl.scalar.cotan_laplacian
+# check: face.sphere_decomposition_rate, face.mixed_curl_free
+# test: tests/test_face_hodge.py::test_decomposition_orthogonal_and_exact_on_closed_mesh, tests/test_face_hodge.py::test_sphere_decomposition_converges_first_order, tests/test_face_hodge.py::test_boundary_conditions_annulus
+# note: vertex Poisson problem for the conforming potential f (normal equations of the L2 fit); pinned per component, f shifted to zero area-weighted mean; boundary='normal' fixes f = 0 on the boundary (errata E9)
+# ```
+#
+# ```eq 14
+# tex: [\Delta g]_{ij} = -[\nabla\times\mathbf{u}]_{ij} \iff G_{cr}^\top M_F G_{cr}\, g = -G_{cr}^\top M_F J \mathbf{u}, \quad \mathbf{h} = \mathbf{u} - \nabla f - J\nabla g
+# code: refimpl.face.hodge_decomposition, refimpl.face.cr_laplacian, refimpl.face.curl_edge
+# check: face.sphere_decomposition_rate, face.torus_harmonic_rate, face.harmonic_dimension
+# test: tests/test_face_hodge.py::test_decomposition_orthogonal_and_exact_on_closed_mesh, tests/test_face_hodge.py::test_torus_harmonic_part_converges_first_order, tests/test_face_hodge.py::test_harmonic_dimension_with_boundary
+# note: edge (CR) Poisson problem for the rotated part, mixed elements; the harmonic part h is the remainder, of dimension 2g closed and 2g + b - 1 with either boundary condition (errata E7, E9)
+# ```
+#
 # *How many harmonic fields?* On a closed mesh `2g`, by the count above. With
 # boundary the mixed pairing `⟨⟨∇f, J∇g⟩⟩` leaves the one-sided boundary terms
 # `±Σ_{e ∈ ∂} g_e (f_j − f_i)`, so one of the potentials must be constrained on
@@ -457,6 +520,10 @@ if DEMO:
 # A smooth field on `spot.obj` (genus 0) split into its parts; drawn as arrows
 # per face with pyvista, off screen. The pictures are written next to the
 # executed chapter (folder `REFIMPL_FIGURES`, default `./figures`).
+#
+# ```fig 3
+# note: a smooth field on spot.obj (genus 0) split into curl-free and divergence-free parts, arrows per face instead of LIC
+# ```
 
 # %%
 if DEMO:
@@ -529,6 +596,13 @@ if DEMO:
 # edge — the harmonic space (`2g` on closed meshes). With our Galerkin
 # divergence, Eq. 15 tends to `∫ div² + ∫ curl²`, twice the `E_A` of Eq. 5
 # (errata E8): for `∇z` on the unit sphere it tends to `∫ (2z)² = 16π/3`.
+#
+# ```eq 15
+# tex: E_A(\mathbf{u}) = \sum_i \frac{[\nabla\cdot\mathbf{u}]_i^2}{a_i} + \sum_{ij} \frac{[\nabla\times\mathbf{u}]_{ij}^2}{a_{ij}} = \mathbf{u}^\top L_{dR}\, \mathbf{u}, \quad L_{dR} = D_v^\top \operatorname{diag}(1/a_i) D_v + C_e^\top \operatorname{diag}(1/a_{ij}) C_e
+# code: refimpl.face.de_rham_laplacian, refimpl.face.de_rham_energy, refimpl.face.vertex_areas, refimpl.face.edge_areas
+# test: tests/test_face_hodge.py::test_de_rham_energy_is_twice_E_A_errata_E8, tests/test_face_hodge.py::test_de_rham_laplacian_kernel_is_harmonic_space, tests/test_face_hodge.py::test_de_rham_laplacian_kernel_with_boundary
+# note: with the Galerkin vertex divergence (errata E1b) this approximates twice the E_A of Eq. 5 (errata E8); D_v and C_e are div_v and curl_e on 2 nF frame coordinates, a_i and a_ij the lumped areas
+# ```
 
 # %%
 if DEMO:
