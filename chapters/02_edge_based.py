@@ -81,6 +81,14 @@ if DEMO:
 # * the Galerkin mass `∫_t W_k · W_l dA`, evaluated on the edge values of a
 #   constant field `u` (for which Whitney interpolation is exact), gives
 #   `|t| |u|²`.
+#
+# ```eq 16
+# tex: \mathbf{u}(\alpha_i, \alpha_j, \alpha_k) = \left( (c_{ki}\alpha_k - c_{ij}\alpha_j)\, \mathbf{p}_{jk}^{\perp} + (c_{ij}\alpha_i - c_{jk}\alpha_k)\, \mathbf{p}_{ki}^{\perp} + (c_{jk}\alpha_j - c_{ki}\alpha_i)\, \mathbf{p}_{ij}^{\perp} \right) / 2|t_{ijk}| = \sum_{ab} c_{ab} \left(\alpha_a \nabla\alpha_b - \alpha_b \nabla\alpha_a\right)
+# code: refimpl.edge.whitney.whitney, refimpl.edge.whitney_basis, refimpl.edge.whitney_mass_matrix, refimpl._generated.whitney.whitney_basis, refimpl.edge.de_rham, refimpl.edge.whitney_texture
+# test: tests/test_edge_dec.py::test_whitney_interpolation_property, tests/test_edge_dec.py::test_whitney_reproduces_the_killing_field, tests/test_edge_dec.py::test_whitney_mass_exact_on_constant_fields_and_circumcentric_star, tests/test_edge_dec.py::test_whitney_texture_variant_matches_pushforward, tests/test_edge_convergence.py::test_de_rham_whitney_first_order_in_l2, tests/test_edge_codegen.py::test_kernel_equals_derived_expression
+# cell: next
+# note: Whitney interpolation of the edge values c; the texture-domain variant carries the 1-form, not the pushed-forward vector (errata E11)
+# ```
 
 # %%
 s, t = sp.symbols("s t", real=True)
@@ -248,6 +256,10 @@ print(("wrote " if result.written else "checked ") + str(result.path),
 # drawn on its two faces (its support). Along the edge its tangential component
 # is constant, `1/|e|`; across the edge its normal component jumps, which is
 # the discontinuity the notes mention after Eq. 16.
+#
+# ```fig 5
+# note: the Whitney 1-form basis field of one interior edge of a small disk, drawn on its two faces
+# ```
 
 # %%
 if DEMO:
@@ -308,6 +320,14 @@ if DEMO:
 # is the weak form: `cᵀ M c` is the squared curl plus squared divergence, and
 # the spectrum of the Hodge Laplacian is that of the pencil `(M, ⋆1)`.
 #
+# ```eq 17
+# tex: E(c_e, c_e) = c_e^\top M c_e, \quad M = d_1^\top \star_2 d_1 + \star_1 d_0 \star_0^{-1} d_0^\top \star_1
+# code: refimpl.edge.hodge_laplacian_1, refimpl.edge.d0, refimpl.edge.d1, refimpl.edge.star0, refimpl.edge.star1, refimpl.edge.star2, refimpl.edge.delta1, refimpl.edge.delta2
+# check: edge.d1_d0_zero, edge.codifferential_laplacian, convergence.hodge_spectrum, edge.star_closed_form
+# test: tests/test_edge_dec.py::test_hodge_laplacian_structure, tests/test_edge_dec.py::test_adjointness, tests/test_edge_dec.py::test_delta1_d0_is_star0_inverse_cotan_laplacian, tests/test_edge_dec.py::test_d1_d0_is_exactly_zero, tests/test_edge_convergence.py::test_hodge_laplacian_spectrum_on_icospheres
+# note: M is the weak operator; the Hodge Laplacian is its pencil with star1 (errata E13); delta1 is minus the divergence (errata E12)
+# ```
+#
 # The identities, computed now on an irregular Delaunay sphere (relative to
 # the scale of each computation):
 
@@ -345,6 +365,13 @@ if DEMO:
 # oriented away from `v_j` and `v_i`: `⋆1_e (Σ_k ⋆1_ik c_ik / |v_i*| −
 # Σ_l ⋆1_jl c_jl / |v_j*|)`. `tests/test_edge_dec.py::
 # test_eq18_row_as_printed_vs_corrected` evaluates both forms against `M c`.
+#
+# ```eq 18
+# tex: (M c)_{e_{ij}} = \frac{c_{ij} + c_{jk} + c_{ki}}{|t_{ijk}|} + \frac{c_{ij} + c_{jl} + c_{li}}{|t_{ijl}|} + \star_{1,ij} \left( \sum_{k} \frac{\star_{1,ik}\, c_{ik}}{|v_i^*|} - \sum_{l} \frac{\star_{1,jl}\, c_{jl}}{|v_j^*|} \right)
+# code: refimpl.edge.hodge_laplacian_1
+# test: tests/test_edge_dec.py::test_eq18_row_as_printed_vs_corrected, tests/test_edge_dec.py::test_hodge_laplacian_structure
+# note: corrected row (errata E10): the second face term has a plus sign and the divergence bracket the opposite sign to the print, sums over edges oriented away from the vertex; star1 written for |e*|/|e|
+# ```
 
 # %% [markdown]
 # ## 6. Hodge decomposition (Eq. 19) on a genus-2 surface
@@ -358,6 +385,14 @@ if DEMO:
 # complex, giving 2g + b − 1 in both cases. The circumcentric ⋆1 must be
 # positive to be an inner product: on `eight.off` it is, on `3holes.off` it is
 # not (the barycentric star works there).
+#
+# ```eq 19
+# tex: c_e = d_0 c_v + \delta_2 c_t + h, \quad d_1 h = 0, \quad \delta_1 h = 0
+# code: refimpl.edge.hodge_decomposition, refimpl.edge.harmonic_basis, refimpl.edge.harmonic_dimension, refimpl.edge.cohomology_generators
+# check: edge.harmonic_dimension
+# test: tests/test_edge_hodge.py::test_decomposition_genus2, tests/test_edge_hodge.py::test_decomposition_torus_and_potentials, tests/test_edge_hodge.py::test_decomposition_annulus_both_conditions, tests/test_edge_hodge.py::test_families_closed_dimensions, tests/test_edge_hodge.py::test_sphere_has_no_harmonic_part
+# note: two Poisson solves (vertices for alpha, faces for beta), the harmonic part h is the remainder: 2g closed, 2g + b - 1 with a tangential or normal boundary
+# ```
 
 # %%
 if DEMO:
@@ -487,6 +522,29 @@ if DEMO:
 # everywhere, so the flow ends all over the surface rather than at extremities
 # as the notes' hoofs; and a balanced source/sink pair), Fig. 8 (a stroke) and
 # Fig. 9/10 (boundary conditions compared on `camelhead.off`).
+#
+# ```eq 20
+# tex: Z c_e := c_{ij} = \bar{c}_{ij}, \qquad (M + Z^\top W Z)\, c_e = d_1^\top \star_2 r_t + \star_1 d_0 s_v + Z^\top W c_z
+# code: refimpl.edge.design.design, refimpl.edge.edge_constraints, refimpl.edge.vector_constraints, refimpl.edge.stroke_constraints, refimpl.edge.design.Design.resolve
+# test: tests/test_edge_design.py::test_normal_equations_match_stacked_least_squares, tests/test_edge_design.py::test_vector_constraint_is_met_for_large_weight, tests/test_edge_design.py::test_stroke_constraints_follow_the_path, tests/test_edge_design.py::test_factorization_reuse_equals_refactorization, tests/test_edge_design.py::test_single_source_zero_mean_correction
+# note: an edge constraint row of Z, solved in the weighted normal equations of section 4.1 together with the zero-mean corrected s and r of section 4.2 (delta1 read as minus div, errata E12)
+# ```
+#
+# ```fig 7
+# note: spot.obj: a single source (the zero-mean correction spreads a uniform sink) and a balanced source/sink pair
+# ```
+#
+# ```fig 8
+# note: the source/sink pair reshaped by a stroke of edge constraints along a face path
+# ```
+#
+# ```fig 9
+# note: tangential vs normal boundary conditions on camelhead.off; the free condition is not implemented, no strokes
+# ```
+#
+# ```fig 10
+# note: camelhead.off with a single source: tangential, normal and fixed-angle (pi/4) boundary conditions
+# ```
 
 # %%
 if DEMO:
