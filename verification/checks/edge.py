@@ -32,12 +32,14 @@ class _Edge(Check):
         return [op for op in self.dec_ops if not supports_dec(impl, op)]
 
     def _ops(self, ctx, case, impl):
-        cache = ctx.__dict__.setdefault("_dec_cache", {})
-        key = (id(case.V), impl.name)
-        if key not in cache:
-            cache.clear()
-            cache[key] = {}
-        got = cache[key]
+        # One entry, for the case and implementation being checked. The key holds the vertex
+        # array itself and is compared by identity: an id() alone can be recycled once the
+        # previous mesh is freed, which handed one mesh's operators to the next.
+        entry = ctx.__dict__.get("_dec_cache")
+        if entry is None or entry[0] is not case.V or entry[1] != impl.name:
+            entry = (case.V, impl.name, {})
+            ctx.__dict__["_dec_cache"] = entry
+        got = entry[2]
         for op in self.dec_ops:
             if op not in got:
                 got[op] = evaluate_dec(impl, op, case.V, case.F)
