@@ -91,3 +91,15 @@ def test_bad_input():
     u[3] = 0
     with pytest.raises(ValueError, match="vanishes"):
         vertex.singularity_index(m, u, 1)
+
+
+def test_poincare_hopf_survives_raw_angles_at_odd_multiples_of_pi():
+    # Regression: the smoothest 6-field on genus2(0.2) has an interior edge whose raw turning
+    # angle is exactly -pi in one face and -11 pi in the other. Wrapping the two half-edges
+    # separately sent both to +pi, so the indices summed to -11/6 instead of chi = -2.
+    from refimpl import families, vertex
+
+    m = families.genus2(0.2)
+    for n in (1, 2, 4, 6):
+        field, _ = vertex.smoothest_field(m, n)
+        assert sum(vertex.singularity_index(m, field, n)) == m.euler_characteristic

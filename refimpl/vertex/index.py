@@ -29,7 +29,17 @@ def index_numerators(mesh, field, n: int) -> np.ndarray:
     arg = np.angle(u)
     rho = half_edge_transport(mesh)
     nxt = F[:, [1, 2, 0]]
-    delta = wrap_angle(arg[nxt] - arg[F] - n * rho)
+    raw = (arg[nxt] - arg[F] - n * rho).ravel()
+    # Wrap each edge once, on the half-edge that runs along the canonical orientation, and
+    # give the opposite half-edge exactly minus that value (its raw angle is congruent to it
+    # mod 2π). Wrapping both halves separately breaks the cancellation when a raw angle is an
+    # odd multiple of π: both halves then wrap to +π (seen on genus2(0.2) with n = 6).
+    edge = np.asarray(mesh.face_edges)[:, [2, 0, 1]].ravel()  # half-edge c -> c+1: local edge c+2
+    forward = np.asarray(mesh.face_edge_signs)[:, [2, 0, 1]].ravel() > 0
+    canonical = np.full(mesh.n_edges, np.nan)
+    canonical[edge[forward]] = wrap_angle(raw[forward])
+    mirrored = -canonical[edge]
+    delta = np.where(forward | np.isnan(mirrored), wrap_angle(raw), mirrored).reshape(F.shape)
     x = (delta.sum(axis=1) + n * face_curvature(mesh)) / (2.0 * np.pi)
     k = np.rint(x)
     assert np.abs(x - k).max(initial=0.0) < 1e-6, "index numerators not integral"
