@@ -69,6 +69,14 @@ if DEMO:
 # would disguise the turning of the boundary as curvature of the surface; with
 # `r_v = 1` a flat disk carries a flat connection and a constant field has zero
 # energy.
+#
+# ```eq 21
+# tex: r_v = \frac{2\pi}{\sum_{t \ni v} \alpha_{v,t}} = \frac{2\pi}{2\pi - \kappa_v} \quad (v \notin \partial M), \qquad r_v = 1 \quad (v \in \partial M), \qquad \theta_{v w_{l+1}} = \theta_{v w_l} + r_v\, \alpha_{v, t_l}, \quad \theta_{v w_0} = 0
+# code: refimpl.vertex.rescale_factors, refimpl.vertex.corner_edge_angles, refimpl.vertex.world_to_vertex, refimpl.vertex.vertex_to_world
+# check: vertex.curvature_gauss_bonnet
+# test: tests/test_vertex_connection.py::test_rescale_factors_close_every_interior_fan, tests/test_vertex_connection.py::test_boundary_vertices_are_not_rescaled, tests/test_vertex_connection.py::test_transport_hand_computed_on_a_cone_apex, tests/test_vertex_connection.py::test_world_vertex_roundtrip_and_flat_identity
+# note: interior vertices only: boundary vertices keep r = 1 (errata E19); theta is the rescaled polar angle of the edge to the l-th one-ring neighbour w_l (t_l the fan face between w_l and w_l+1), 0 at the first neighbour, counter-clockwise seen from outside
+# ```
 
 # %%
 if DEMO:
@@ -133,6 +141,14 @@ if DEMO:
 # Transporting the value of vertex `i` to a point `p` of the face along the
 # straight ray from `p_i` multiplies it by `exp(i a_i + i ∫_{p_i→p} η_t)`. We
 # compute that ray integral in barycentric coordinates for general `τ`.
+#
+# ```eq 25
+# tex: \rho_{ij} = \theta_{ji} + \pi - \theta_{ij} = -\rho_{ji}, \qquad \epsilon_{ij} = \rho_{ij} + a_{j \to e_{ij}} - a_{i \to e_{ij}} = 0, \qquad \tau_{ij,k} = \rho_{ij} + a_{j \to t_{ijk}} - a_{i \to t_{ijk}} \; (\mathrm{mod}\ 2\pi), \qquad \tau_{ij,k} + \tau_{jk,i} + \tau_{ki,j} = K_t = \sum_{v \in t} (r_v - 1)\, \alpha_{v,t}
+# code: refimpl.vertex.half_edge_transport, refimpl.vertex.edge_transport, refimpl.vertex.face_curvature, refimpl.vertex.basis.face_transitions, refimpl.vertex.basis.edge_jump
+# check: vertex.curvature_gauss_bonnet
+# test: tests/test_vertex_connection.py::test_transport_hand_computed_on_a_cone_apex, tests/test_vertex_connection.py::test_edge_transport_is_consistent_between_the_two_faces_of_an_edge, tests/test_vertex_connection.py::test_face_holonomy_equals_lifted_curvature_and_gauss_bonnet, tests/test_vertex_connection.py::test_curvature_sums_to_2pi_chi_on_closed_shared_meshes, tests/test_vertex_operators.py::test_kernels_match_first_principles_quadrature, tests/test_vertex_basis.py::test_continuous_across_every_edge
+# note: component convention: the notes' rho, epsilon, tau and transition angles are the negatives of these (errata E14); the printed left side r_ij,k is the half-edge value tau_ij,k (errata E15); the edge frame runs along the edge (a_i->e = -theta_ij, a_j->e = -theta_ji - pi), so epsilon = 0, and tau = K_t/3 on every half-edge (n K_t/3 for the n-th power)
+# ```
 
 # %%
 s, t = sp.symbols("s t", real=True)  # barycentric φ1 = s, φ2 = t on the reference triangle
@@ -233,6 +249,15 @@ print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
 # vector fields, `n K_t` for the n-th power. It is declared positive only so
 # that sympy returns one analytic expression without case splits; the
 # expression is an entire function of `Ω`, valid for every real `Ω ≠ 0`.
+#
+# ```eq 26
+# tex: \langle \Delta_B \mathbf{u}, \mathbf{v} \rangle = \tfrac12 \left( \langle \operatorname{div} \mathbf{u}, \operatorname{div} \mathbf{v} \rangle + \langle \operatorname{curl} \mathbf{u}, \operatorname{curl} \mathbf{v} \rangle + \langle \operatorname{div} F\mathbf{u}, \operatorname{div} F\mathbf{v} \rangle + \langle \operatorname{curl} F\mathbf{u}, \operatorname{curl} F\mathbf{v} \rangle \right) = \langle \nabla_{\mathbf{e}} \mathbf{u}, \nabla_{\mathbf{e}} \mathbf{v} \rangle + \langle \nabla_{\mathbf{e}^{\perp}} \mathbf{u}, \nabla_{\mathbf{e}^{\perp}} \mathbf{v} \rangle = v^{\mathsf{H}} A\, u,
+# tex: \qquad A_{ij} = \int_M \langle \nabla \Psi_i, \nabla \Psi_j \rangle \, dA = \sum_{t \supset e_{ij}} e^{-\mathrm{i} n \rho_{ij}}\, Y^{\nabla}_{t,ij}
+# code: refimpl.vertex.connection_laplacian, refimpl.vertex.element_integrals, refimpl._generated.vertex_integrals.vertex_stiffness_closed, refimpl._generated.vertex_integrals.vertex_stiffness_series, refimpl.vertex.basis.covariant_derivative, refimpl.vertex.basis.derivative_parts
+# check: vertex.hermitian, vertex.laplacian_psd, vertex.sphere_spectrum
+# test: tests/test_vertex_operators.py::test_kernels_match_first_principles_quadrature, tests/test_vertex_operators.py::test_series_and_closed_form_agree_at_the_switch, tests/test_vertex_operators.py::test_hermitian_psd_and_sparsity, tests/test_vertex_operators.py::test_n0_reduces_to_p1, tests/test_vertex_operators.py::test_mass_sums_to_area_for_parallel_field_on_flat_mesh, tests/test_vertex_operators.py::test_sphere_spectrum_converges_at_rate_two, tests/test_vertex_basis.py::test_energies_eq5_and_eq6_on_a_closed_surface
+# note: weak form, u and v the vertex values in the vertex frames; Y^nabla is the phase-stripped element integral of the kernels (closed form for |n K_t| >= 0.5, series below), the diagonal has no phase; curls counter-clockwise (errata E17), so div F u and curl F u are the reflected operators of section 3.1; n = 0 gives the cotan Laplacian
+# ```
 
 # %%
 W = sp.Symbol("Omega", positive=True)
@@ -504,6 +529,27 @@ if DEMO:
 # across edges after unfolding, but near a curved vertex it has no limit —
 # inside one face the two edges of a corner lead to vectors that differ by
 # `|r_v − 1| α`, so its covariant derivative grows like 1/distance.
+#
+# ```eq 22
+# tex: \mathbf{u}(\mathbf{p}) = u_s\, T_{\mathbf{p}_i \to \mathbf{p}}(\mathbf{e}_s)\, \phi_i(\mathbf{p}) + u_t\, T_{\mathbf{p}_i \to \mathbf{p}}(\mathbf{e}_t)\, \phi_i(\mathbf{p}), \qquad T_{\mathbf{p}_i \to \mathbf{p}}(u) = |u|\, R_{\operatorname{arg} u - \alpha}\, \frac{\mathbf{p} - \mathbf{p}_i}{|\mathbf{p} - \mathbf{p}_i|}, \quad \alpha = \theta_{ij} + r_i\, \beta
+# code: refimpl.vertex.basis.zhang_evaluate, refimpl.vertex.rescale_factors, refimpl.vertex.corner_edge_angles
+# test: tests/test_vertex_basis.py::test_zhang_interpolation_is_hinge_continuous_but_not_at_curved_vertices
+# note: Zhang et al. 2006, n = 1 only, for comparison: u_i in the geodesic polar chart of Eq. 21, alpha the chart angle of the ray from p_i to p (beta its angle in the face from the edge i -> j), R a rotation about the face normal; the ray has no direction at p_i itself
+# ```
+#
+# ```eq 23
+# tex: \Psi_i(\mathbf{p}) = \left( T_{\mathbf{p}_i \to \mathbf{p}}(\mathbf{e}_s)\, \phi_i(\mathbf{p}),\; T_{\mathbf{p}_i \to \mathbf{p}}(\mathbf{e}_t)\, \phi_i(\mathbf{p}) \right)
+# code: refimpl.vertex.basis.zhang_evaluate
+# test: tests/test_vertex_basis.py::test_zhang_interpolation_is_hinge_continuous_but_not_at_curved_vertices
+# note: this basis is not stored: zhang_evaluate applies it to the vertex value directly (T is linear, so T(u_i) = u_s T(e_s) + u_t T(e_t)); not to be confused with the continuous basis Psi_i of section 2.3 used everywhere else in this chapter
+# ```
+#
+# ```eq 24
+# tex: \mathbf{u}(\mathbf{p}) = \sum_{v_i \in V} \Psi_i(\mathbf{p})\, \mathbf{u}_i = \sum_{c \in t} \phi_c(\mathbf{p})\, T_{\mathbf{p}_c \to \mathbf{p}}(u_c) \quad (\mathbf{p} \in t)
+# code: refimpl.vertex.basis.zhang_evaluate, refimpl.vertex.basis.corner_limit_spread
+# test: tests/test_vertex_basis.py::test_zhang_interpolation_is_hinge_continuous_but_not_at_curved_vertices
+# note: continuous across edges after unfolding, but discontinuous at curved vertices: inside one face the limits along the two edges of a corner differ by |r_v - 1| alpha (errata E20); corner_limit_spread measures it, and Psi of section 2.3 has spread at round-off
+# ```
 
 # %%
 if DEMO:
@@ -527,6 +573,22 @@ if DEMO:
 # boundary terms of neighbouring faces cancel because Ψ is continuous in the
 # connection's sense — and it fixes the sign that errata E4 left open (E18):
 # `E_A − E_H = +∫ κ |u|²`, `κ` the curvature density `n K_t / |t|` of the bundle.
+#
+# ```eq 5
+# tex: E_D(\mathbf{u}) = \tfrac12 \int_M |\nabla\mathbf{u}|^2 dA = \tfrac12\, u^{\mathsf{H}} A\, u = \tfrac12 (E_A + E_H), \quad E_A = \tfrac12 \int_M \left[(\operatorname{div}\mathbf{u})^2 + (\operatorname{curl}\mathbf{u})^2\right] dA = 2 \int_M |\partial_z u|^2 dA,
+# tex: \quad E_H = \tfrac12 \int_M \left[(\operatorname{div} F\mathbf{u})^2 + (\operatorname{curl} F\mathbf{u})^2\right] dA = 2 \int_M |\partial_{\bar z} u|^2 dA
+# code: refimpl.vertex.basis.energies, refimpl.vertex.basis.derivative_parts, refimpl.vertex.basis.covariant_derivative, refimpl.vertex.basis.quadrature_points
+# check: vertex.laplacian_psd
+# test: tests/test_vertex_basis.py::test_energies_eq5_and_eq6_on_a_closed_surface, tests/test_vertex_basis.py::test_div_curl_of_planar_fields, tests/test_vertex_basis.py::test_frame_rotation_covariance
+# note: on curved surfaces, for vertex-based n-fields, by quadrature of the closed-form covariant derivative inside each face; constants as in errata E3, counter-clockwise curls (errata E17); E_D is half the Bochner form of Eq. 26 to round-off
+# ```
+#
+# ```eq 6
+# tex: E_A(\mathbf{u}) - E_H(\mathbf{u}) = \int_M \kappa\, |\mathbf{u}|^2 \, dA \quad (\partial M = \emptyset), \qquad \kappa|_t = \frac{n K_t}{|t|}
+# code: refimpl.vertex.basis.energies, refimpl.vertex.face_curvature
+# test: tests/test_vertex_basis.py::test_energies_eq5_and_eq6_on_a_closed_surface
+# note: the curvature term enters with the plus sign (errata E18, settling what E4 left open); exact for the discrete field because Psi is continuous in the connection's sense, so the per-face boundary terms cancel; closed surfaces only, the boundary term of E4 is not exercised here
+# ```
 
 # %%
 if DEMO:
@@ -627,6 +689,10 @@ if DEMO:
 # Arrows at the vertices (all n directions of an n-field), drawn off screen with
 # pyvista into `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only
 # mode, like every demonstration cell.
+#
+# ```fig 15
+# note: eigen design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; arrows at the vertices; singularities come from a trivial-connection adjustment, not the notes' reward of the holomorphic and Cauchy-Riemann parts (section 4.3)
+# ```
 
 # %%
 if DEMO:
