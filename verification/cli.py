@@ -41,7 +41,7 @@ from .adapters.file_adapter import FileAdapterError
 from .adapters.spec import factory_for
 from .errors import VerificationError
 from .report import build_payload, write_json, write_markdown, write_plots
-from .runner import run_suite, summarize
+from .runner import SchedulerUnavailable, run_suite, summarize
 
 DEFAULT_IMPLS = ("refimpl", "libigl")
 
@@ -72,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="run (mesh, implementation) units and refinement studies on N local "
                         "processes (same results and order as N=1)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the same units on a Dask distributed cluster, e.g. "
+                        "tcp://host:8786 (needs dask[distributed]: pip install "
+                        "'refimpl[dask]'; same results and order; overrides --workers)")
     p.add_argument("--list", action="store_true", help="list checks, adapters, meshes; exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -120,6 +124,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.list:
         print_list()
         return 0
+    if args.scheduler is not None:
+        import importlib.util
+
+        try:
+            found = importlib.util.find_spec("dask.distributed") is not None
+        except ImportError:  # no "dask" package at all
+            found = False
+        if not found:
+            print("refimpl-verify: error: --scheduler needs dask.distributed, which is not "
+                  "installed (pip install 'refimpl[dask]' or 'dask[distributed]')",
+                  file=sys.stderr)
+            return 2
     try:
         checks = select(args.check)
         if args.mesh or args.family:
@@ -157,14 +173,21 @@ def main(argv: list[str] | None = None) -> int:
             print(f"refimpl-verify: warning: no parity reference ({exc})", file=sys.stderr)
 
     progress = not args.no_progress and sys.stderr.isatty()
-    results = setup_failures + run_suite(
-        cases, impls, checks, reference=reference, quick=args.quick, progress=progress,
-        workers=args.workers, factories=impl_factories,
-        reference_factory=factory_for(adapters.REFERENCE) if reference is not None else None)
+    try:
+        results = setup_failures + run_suite(
+            cases, impls, checks, reference=reference, quick=args.quick, progress=progress,
+            workers=args.workers, factories=impl_factories,
+            reference_factory=factory_for(adapters.REFERENCE) if reference is not None else None,
+            scheduler=args.scheduler)
+    except SchedulerUnavailable as exc:
+        print(f"refimpl-verify: error: {exc}", file=sys.stderr)
+        return 2
 
     options = {"quick": args.quick, "meshes": [c.name for c in cases],
                "implementations": impl_names, "checks": args.check or ["*"],
                "workers": args.workers}
+    if args.scheduler is not None:
+        options["scheduler"] = args.scheduler
     if not (args.mesh or args.family):
         options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
     payload = build_payload(results, refimpl_version=reference.version if reference else

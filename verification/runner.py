@@ -3,7 +3,8 @@
 Work is cut into *units*: one per (mesh, implementation) — load the mesh, run every per-mesh
 check and variant on it — and one per (study, implementation, variant). With ``workers > 1``
 the units run on a :class:`concurrent.futures.ProcessPoolExecutor`; each worker process builds
-its adapters once from picklable factories. Results are concatenated in unit order, so the
+its adapters once from picklable factories. With ``scheduler=ADDRESS`` the same unit function
+runs on a Dask distributed cluster (``dask.distributed.Client(ADDRESS)``, imported lazily). Results are concatenated in unit order, so the
 output is the same, in the same order, for any number of workers (timings aside).
 
 An operator that an implementation does not provide — declared missing, or raising
@@ -170,12 +171,71 @@ def _worker(unit: _Unit) -> list[Result]:
     return _execute(unit, _W["impls"], _W["ctx"], _W["checks"])
 
 
+_BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _dask_worker(unit: _Unit, token: str, initargs: tuple) -> list[Result]:
+    """The unit function on a Dask worker: the same :func:`_execute` as the process pool.
+
+    Dask has no per-process initializer for a single run, so the worker state is built on the
+    first unit of run ``token`` that reaches this process and reused by the following ones
+    (Dask workers are long-lived and may serve several runs). One BLAS thread, as in the local
+    pool: the variables only take effect if numpy is not imported yet in the worker — Dask's
+    nanny already sets them to 1 before spawning a worker (``distributed.nanny.pre-spawn-environ``).
+    """
+    import os
+
+    for var in _BLAS_VARS:
+        os.environ.setdefault(var, "1")
+    if _W.get("token") != token:
+        _W.clear()
+        _init_worker(*initargs)
+        _W["token"] = token
+    return _worker(unit)
+
+
+class SchedulerUnavailable(RuntimeError):
+    """``scheduler=`` given but dask.distributed is not installed or the scheduler cannot be
+    reached (the CLI reports it as a usage error, exit 2)."""
+
+
+def _run_on_dask(address: str, units: list[_Unit], order: list[int], initargs: tuple,
+                 results: list, bar) -> None:
+    try:  # imported lazily: dask is an optional extra (refimpl[dask])
+        from dask.distributed import Client, as_completed
+    except ImportError as exc:
+        raise SchedulerUnavailable(
+            f"--scheduler needs dask.distributed (pip install 'refimpl[dask]'): {exc}") from exc
+    import uuid
+
+    token = uuid.uuid4().hex
+    try:
+        client = Client(address)
+    except (OSError, TimeoutError, ValueError) as exc:  # unreachable or malformed address
+        raise SchedulerUnavailable(
+            f"cannot connect to the Dask scheduler at {address!r}: {exc}") from exc
+    with client:
+        [init] = client.scatter([initargs], broadcast=True)
+        futures = []
+        for rank, i in enumerate(order):
+            # pure=False: every unit is its own task; higher priority runs first (studies).
+            fut = client.submit(_dask_worker, units[i], token, init, pure=False,
+                                priority=len(order) - rank, key=f"refimpl-unit-{token}-{i}")
+            futures.append((fut, i))
+        index = {fut.key: i for fut, i in futures}
+        for fut in as_completed([f for f, _ in futures]):
+            results[index[fut.key]] = fut.result()
+            if bar is not None:
+                bar.update(1)
+
+
 def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: list[Check], *,
               reference: Implementation | None, quick: bool,
               progress: bool = True, workers: int = 1,
               factories: list[Callable[[], Implementation]] | None = None,
               reference_factory: Callable[[], Implementation] | None = None,
-              study_filter: Callable[[Check, int, dict], bool] | None = None) -> list[Result]:
+              study_filter: Callable[[Check, int, dict], bool] | None = None,
+              scheduler: str | None = None) -> list[Result]:
     """Run ``checks`` and return their results (same order for any ``workers``).
 
     Per-mesh checks run for each case × implementation × variant (a case is loaded in its
@@ -185,6 +245,9 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     ``impls`` in the worker processes, same order) and, if ``reference`` is not among
     ``impls``, ``reference_factory``. ``study_filter(check, impl_index, params)`` may drop
     study units (the self-test skips studies that use none of a defect's operators).
+    ``scheduler`` (a Dask scheduler address) runs the same units with the same unit function
+    on a ``dask.distributed`` cluster instead of local processes (``workers`` is then
+    ignored; same factory requirements); raises :class:`SchedulerUnavailable` without dask.
     """
     mesh_checks = [c for c in checks if c.scope == "mesh"]
     studies = [c for c in checks if c.scope == "study"]
@@ -206,7 +269,7 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     bar = _progress_bar(len(units), progress)
     results: list[list[Result]] = [[] for _ in units]
 
-    if workers <= 1 or len(units) <= 1:
+    if scheduler is None and (workers <= 1 or len(units) <= 1):
         ctx = Context(reference, quick)
         for i, u in enumerate(units):
             if u.kind == "mesh":
@@ -226,23 +289,27 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
                 bar.update(1)
     else:
         if factories is None or len(factories) != len(impls):
-            raise ValueError("workers > 1 needs one picklable factory per implementation")
+            raise ValueError("workers > 1 or scheduler needs one picklable factory per "
+                             "implementation")
         if any(c.spec is None for c in cases):
-            raise ValueError("workers > 1 needs mesh cases built by corpus.file_case/family_case")
+            raise ValueError("workers > 1 or scheduler needs mesh cases built by "
+                             "corpus.file_case/family_case")
         ref_index = next((k for k, im in enumerate(impls) if im is reference), None)
+        initargs = (list(factories), ref_index, reference_factory, [c.id for c in checks], quick)
         # Big studies first (they dominate the wall time), results still stored in order.
         order = sorted(range(len(units)), key=lambda i: units[i].kind != "study")
-        with ProcessPoolExecutor(
-                max_workers=workers, initializer=_init_worker,
-                initargs=(list(factories), ref_index, reference_factory,
-                          [c.id for c in checks], quick)) as pool:
-            futures = {pool.submit(_worker, units[i]): i for i in order}
-            from concurrent.futures import as_completed
+        if scheduler is not None:
+            _run_on_dask(scheduler, units, order, initargs, results, bar)
+        else:
+            with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                                     initargs=initargs) as pool:
+                futures = {pool.submit(_worker, units[i]): i for i in order}
+                from concurrent.futures import as_completed
 
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update(1)
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    if bar is not None:
+                        bar.update(1)
     if bar is not None:
         bar.close()
     return [r for rs in results for r in rs]
