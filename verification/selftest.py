@@ -351,12 +351,12 @@ def run_selftest(defects=DEFECTS, *, quick: bool = True, workers: int = 1, cases
     """Run clean refimpl and every defect; return the selftest payload (see module doc)."""
     from .adapters import create
     from .adapters.spec import factory_for
-    from .checks import ALL_CHECKS
+    from .checks import DEFAULT_CHECKS
     from .checks.base import FAIL, PASS
     from .corpus import default_cases
     from .runner import run_suite
 
-    checks = list(checks or ALL_CHECKS)
+    checks = list(checks or DEFAULT_CHECKS)
     cases = list(cases if cases is not None else default_cases(quick))
     reference = create("refimpl")
     impls = [reference] + [DefectAdapter(d) for d in defects]

@@ -3,6 +3,9 @@
 Per-mesh checks (``scope == "mesh"``) run for every mesh × implementation × variant; studies
 (``scope == "study"``) build their own meshes (e.g. refinement sequences) and run per
 implementation × variant. Parity checks compare against the reference implementation.
+Checks with ``opt_in = True`` (the ``findings.*`` studies) are not part of the default selection
+(no ``--check``, ``--quick``, ``selftest``); they run only when a ``--check`` pattern matches
+their id, e.g. ``--check 'findings.*'``.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 import fnmatch
 
 from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
-from . import face_connection
+from . import face_connection, findings
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -23,20 +26,25 @@ ALL_CHECKS: list[Check] = [
     *edge.CHECKS,
     *vertex.CHECKS,
     *closed_form.CHECKS,
+    *findings.CHECKS,
 ]
+
+# The default selection: every check that is not opt-in.
+DEFAULT_CHECKS: list[Check] = [c for c in ALL_CHECKS if not getattr(c, "opt_in", False)]
 
 PARITY_IDS = frozenset(c.id for c in [*parity.CHECKS, *face.PARITY_CHECKS, *edge.PARITY_CHECKS])
 
 
 def select(patterns: list[str] | None) -> list[Check]:
-    """Checks whose id matches any of the shell-style ``patterns`` (all if none given)."""
+    """Checks whose id matches any of the shell-style ``patterns`` (if none given: every
+    check except the opt-in ones, :data:`DEFAULT_CHECKS`)."""
     if not patterns:
-        return list(ALL_CHECKS)
+        return list(DEFAULT_CHECKS)
     chosen = [c for c in ALL_CHECKS if any(fnmatch.fnmatchcase(c.id, p) for p in patterns)]
     if not chosen:
         raise ValueError(f"no check matches {patterns}; see --list")
     return chosen
 
 
-__all__ = ["ALL_CHECKS", "FAIL", "PARITY_IDS", "PASS", "SKIPPED", "Check", "Context",
+__all__ = ["ALL_CHECKS", "DEFAULT_CHECKS", "FAIL", "PARITY_IDS", "PASS", "SKIPPED", "Check", "Context",
            "Result", "select"]
