@@ -47,6 +47,7 @@ import inspect
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -1058,8 +1059,15 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
             "--report", str(vdir), "--no-progress", *verify_args]
     venv = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
                 MPLBACKEND="Agg")
+    # The self-test (seeded defects, and which checks flag each) runs first, into the same
+    # folder, so that the report the quick run writes includes its table. The compound's exit
+    # status is the quick run's.
+    stcmd = [sys.executable, "-m", "verification", "selftest", "--workers", "2", "--no-progress",
+             "--report", str(vdir), "--json", str(vdir / "selftest.json")]
+    vdir.mkdir(parents=True, exist_ok=True)
     t_v = time.perf_counter()
-    vproc = subprocess.Popen(vcmd, cwd=ROOT, env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
+                             env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     test_nodes = sorted({n for m in all_markers for n in m.items("test")})
     tproc = None
     junit = build_dir / "tests.xml"
