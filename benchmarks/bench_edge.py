@@ -29,14 +29,7 @@ import refimpl
 from refimpl import edge as E
 from refimpl import families
 
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def main(argv=None) -> dict:

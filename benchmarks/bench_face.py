@@ -26,14 +26,7 @@ import scipy.sparse as sps
 import refimpl
 from refimpl import face, families
 
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def main(argv=None) -> dict:

@@ -27,14 +27,7 @@ import numpy as np
 import refimpl
 from refimpl import families, vertex
 
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def main(argv=None) -> dict:

@@ -19,7 +19,6 @@ from .topology import NEXT, PREV
 __all__ = [
     "cross",
     "area_vectors_and_lengths",
-    "corner_vectors",
     "corner_angles_from",
     "cotangents_from",
     "face_area_vectors",
@@ -46,13 +45,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
                      a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
-
-
-def corner_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(nF, 3, 3): local edge vectors; ``[f, k]`` = p[F[f,k+2]] - p[F[f,k+1]] (edge opposite k,
-    in the face's traversal direction)."""
-    P = V[F]
-    return P[:, PREV] - P[:, NEXT]
 
 
 def face_area_vectors(V: np.ndarray, F: np.ndarray) -> np.ndarray:
