@@ -7,11 +7,13 @@ of Eq. 26). This module factors such a matrix once and hands back a reusable sol
 Backends
 --------
 ``"cholmod"``
-    Supernodal sparse Cholesky ``P A Pᵀ = L Lᴴ`` from SuiteSparse CHOLMOD (Chen, Davis, Hager,
+    Supernodal sparse Cholesky ``P A Pᵀ = L Lᵀ`` from SuiteSparse CHOLMOD (Chen, Davis, Hager,
     Rajamanickam 2008, ACM TOMS 35(3)), through scikit-sparse, with CHOLMOD's own fill-reducing
-    ordering (AMD/METIS, whichever gives less fill). Real symmetric and complex Hermitian
-    matrices. It is optional: installing it needs the Debian package ``libsuitesparse-dev``
-    and ``pip install 'scikit-sparse>=0.4.16,<0.5'`` (the ``fast`` extra; ``./dev`` does both).
+    ordering (AMD/METIS, whichever gives less fill). Real symmetric matrices directly; a complex
+    Hermitian matrix through its real symmetric 2n × 2n form (:func:`realified`), never through
+    the binding's complex path (see :func:`_cholmod_hermitian`). It is optional: installing it
+    needs the Debian package ``libsuitesparse-dev`` and
+    ``pip install 'scikit-sparse>=0.4.16,<0.5'`` (the ``fast`` extra; ``./dev`` does both).
 ``"splu"``
     SuperLU from SciPy (always available), used as an SPD solver: minimum-degree ordering on
     ``Aᵀ + A`` in symmetric mode with diagonal pivots, so the fill-reducing order survives
@@ -38,7 +40,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
 __all__ = ["SPDFactor", "spd_factor", "spd_solve", "has_cholmod", "default_backend",
-           "shift_invert_operator", "NotPositiveDefiniteError", "NotHermitianError"]
+           "realified", "shift_invert_operator", "NotPositiveDefiniteError", "NotHermitianError"]
 
 BACKENDS = ("auto", "cholmod", "splu")
 
@@ -133,13 +135,45 @@ class SPDFactor:
 
 
 def _cholmod(A: sps.csc_matrix):
+    """CHOLMOD ``LLᵀ`` of a **real** SPD matrix; returns the solve."""
     from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
 
+    if np.iscomplexobj(A.data):
+        raise TypeError("_cholmod takes real matrices only (see _cholmod_hermitian)")
     try:
-        f = cholesky(A, mode="supernodal")  # LLᴴ: a non-positive pivot raises
+        f = cholesky(A, mode="supernodal")  # LLᵀ: a non-positive pivot raises
     except CholmodNotPositiveDefiniteError as e:
         raise NotPositiveDefiniteError(f"CHOLMOD: matrix is not positive definite ({e})") from e
     return f
+
+
+def realified(A: sps.spmatrix) -> sps.csc_matrix:
+    """The real symmetric (2n × 2n) form ``[[Re A, −Im A], [Im A, Re A]]`` of a Hermitian ``A``.
+
+    ``A (x + iy) = b + ic`` is the real system ``[[Re, −Im], [Im, Re]] [x; y] = [b; c]``; for
+    Hermitian ``A`` (``Re A`` symmetric, ``Im A`` antisymmetric) the block matrix is symmetric,
+    and positive definite exactly when ``A`` is (each eigenvalue of ``A`` appears twice)."""
+    A = sps.csc_matrix(A)
+    return sps.bmat([[A.real, -A.imag], [A.imag, A.real]], format="csc")
+
+
+def _cholmod_hermitian(A: sps.csc_matrix):
+    """CHOLMOD for a complex Hermitian ``A``, through its real symmetric form (:func:`realified`).
+
+    Why not scikit-sparse's complex (``CHOLMOD_COMPLEX``) factorization: with scikit-sparse
+    0.4.16 on Debian 12's ``/usr/bin/python3`` (3.11.2) it corrupts interpreter memory when its
+    solves drive ARPACK (``eigsh(..., OPinv=...)`` on a complex pencil): the process dies at
+    shutdown in ``Py_FinalizeEx`` freeing a wild pointer (issue 13). No complex matrix ever
+    reaches the binding now; the real form costs about twice the factor memory of the complex
+    one and a similar number of flops (a complex multiply-add is four real ones)."""
+    n = A.shape[0]
+    solve = _cholmod(realified(A))
+
+    def solve_complex(b: np.ndarray) -> np.ndarray:
+        y = solve(np.concatenate([b.real, b.imag], axis=0))
+        return y[:n] + 1j * y[n:]
+
+    return solve_complex
 
 
 def spd_factor(A: sps.spmatrix, *, backend: str = "auto") -> SPDFactor:
@@ -186,8 +220,8 @@ def spd_factor(A: sps.spmatrix, *, backend: str = "auto") -> SPDFactor:
         if not has_cholmod():
             raise ImportError("backend='cholmod' needs scikit-sparse (pip install "
                               "'scikit-sparse>=0.4.16,<0.5'; Debian: libsuitesparse-dev)")
-        f = _cholmod(A)
-        solve = f  # Factor.__call__ solves A x = b, vectors or matrices
+        # Factor.__call__ solves A x = b, vectors or matrices
+        solve = _cholmod_hermitian(A) if dtype == np.complex128 else _cholmod(A)
     else:
         try:
             lu = sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,

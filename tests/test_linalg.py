@@ -121,3 +121,48 @@ def test_exactly_singular_superlu_is_not_positive_definite():
     A = sps.csr_matrix(np.array([[1.0, 1.0], [1.0, 1.0]]))
     with pytest.raises(NotPositiveDefiniteError):
         spd_factor(A, backend="splu")
+
+
+@pytest.mark.skipif(not has_cholmod(), reason="CHOLMOD (scikit-sparse) not installed")
+def test_complex_hermitian_goes_through_the_real_form():
+    """A complex Hermitian matrix is factored as its real 2n × 2n form: the binding never sees
+    a complex matrix (its complex path corrupted memory under ARPACK, issue 13)."""
+    import refimpl.linalg as L
+
+    seen = []
+    real_cholmod = L._cholmod
+
+    def spy(A):
+        seen.append(A.dtype)
+        return real_cholmod(A)
+
+    B = sps.random(40, 40, density=0.1, random_state=5) + 1j * sps.random(
+        40, 40, density=0.1, random_state=6)
+    A = (B @ B.conj().T + sps.identity(40)).tocsc()
+    L._cholmod = spy
+    try:
+        f = L.spd_factor(A, backend="cholmod")
+    finally:
+        L._cholmod = real_cholmod
+    assert seen == [np.dtype(np.float64)]
+    R = L.realified(A)
+    assert R.shape == (80, 80) and abs(R - R.T).max() == 0
+    b = np.arange(40) + 1j * np.arange(40)[::-1]
+    assert np.abs(A @ f(b) - b).max() < 1e-12 * np.abs(b).max() * 10
+
+
+@pytest.mark.skipif(not has_cholmod(), reason="CHOLMOD (scikit-sparse) not installed")
+def test_complex_eigensolve_child_exits_cleanly():
+    """The minimal case of issue 13: a complex shift-invert Lanczos run on CHOLMOD, in a child
+    of this interpreter, exits 0 (on Debian 12's python3 it died with SIGSEGV at shutdown)."""
+    import subprocess
+    import sys
+
+    code = ("from refimpl import face, families\n"
+            "r = face.smoothest_field(families.icosphere(3), 1, weights='uniform')\n"
+            "from refimpl.linalg import default_backend\n"
+            "assert default_backend() == 'cholmod'\n")
+    for _ in range(3):  # the corruption surfaced in most, not all, runs
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=900)  # hang guard
+        assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
