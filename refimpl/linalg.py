@@ -7,11 +7,11 @@ of Eq. 26). This module factors such a matrix once and hands back a reusable sol
 Backends
 --------
 ``"cholmod"``
-    Supernodal sparse Cholesky ``P A Pᵀ = L Lᵀ`` from SuiteSparse CHOLMOD (Chen, Davis, Hager,
+    Supernodal sparse Cholesky ``P A Pᵀ = L Lᴴ`` from SuiteSparse CHOLMOD (Chen, Davis, Hager,
     Rajamanickam 2008, ACM TOMS 35(3)), through scikit-sparse, with CHOLMOD's own fill-reducing
-    ordering (AMD/METIS, whichever gives less fill). Real symmetric matrices directly; a complex
-    Hermitian matrix through its real symmetric 2n × 2n form (:func:`realified`), never through
-    the binding's complex path (see :func:`_cholmod_hermitian`). It is optional: installing it
+    ordering (AMD/METIS, whichever gives less fill). Real symmetric and complex Hermitian
+    matrices. Factors are freed by reference count only (see :class:`_CholmodSolve`: the
+    binding corrupts memory when the garbage collector frees one). It is optional: installing it
     needs the Debian package ``libsuitesparse-dev`` and
     ``pip install 'scikit-sparse>=0.4.16,<0.5'`` (the ``fast`` extra; ``./dev`` does both).
 ``"splu"``
@@ -31,7 +31,9 @@ relative on the same systems.
 from __future__ import annotations
 
 import functools
+import itertools
 import os
+import weakref
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -40,7 +42,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
 __all__ = ["SPDFactor", "spd_factor", "spd_solve", "has_cholmod", "default_backend",
-           "realified", "shift_invert_operator", "NotPositiveDefiniteError", "NotHermitianError"]
+           "shift_invert_operator", "NotPositiveDefiniteError", "NotHermitianError"]
 
 BACKENDS = ("auto", "cholmod", "splu")
 
@@ -134,46 +136,49 @@ class SPDFactor:
     __call__ = solve
 
 
-def _cholmod(A: sps.csc_matrix):
-    """CHOLMOD ``LLᵀ`` of a **real** SPD matrix; returns the solve."""
+#: Every live scikit-sparse ``Factor``, by key; see :class:`_CholmodSolve` for why.
+_CHOLMOD_FACTORS: dict[int, object] = {}
+_cholmod_keys = itertools.count()
+
+
+class _CholmodSolve:
+    """``b ↦ A⁻¹ b`` with a CHOLMOD factor that is only ever freed by reference count.
+
+    scikit-sparse's ``Factor.__dealloc__`` passes ``self._common`` to ``cholmod_free_factor``.
+    When the cyclic garbage collector frees a Factor (a Factor reachable only from a reference
+    cycle, e.g. an ARPACK run's operator closure), it first calls the type's ``tp_clear``,
+    which sets ``_common`` to ``None``; ``__dealloc__`` then hands CHOLMOD a pointer into the
+    interpreter's static ``None`` object, and CHOLMOD writes into static interpreter memory.
+    Found under gdb on Debian 12's python3 (3.11.2), scikit-sparse 0.4.16 (issue 13): a hardware
+    watchpoint caught ``cholmod_free_factor``, called from ``Factor.__dealloc__`` inside
+    ``PyGC_Collect``, writing the ``wstr`` field of the static string ``'sys_version'``, which
+    ``Py_FinalizeEx`` later passed to ``free`` (exit 139).
+
+    So the Factor lives in the module-level registry ``_CHOLMOD_FACTORS``, never in an object
+    that may become cyclic garbage: this handle holds only its key, and a ``weakref.finalize``
+    on the handle drops the registry entry, so the Factor's reference count reaches zero while
+    its ``_common`` is intact. The registry dict is reachable from this module for as long as
+    a handle can be, so the collector never sees a Factor as garbage."""
+
+    __slots__ = ("_key", "__weakref__")
+
+    def __init__(self, factor):
+        self._key = next(_cholmod_keys)
+        _CHOLMOD_FACTORS[self._key] = factor
+        weakref.finalize(self, _CHOLMOD_FACTORS.pop, self._key, None)
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        return _CHOLMOD_FACTORS[self._key](b)
+
+
+def _cholmod(A: sps.csc_matrix) -> _CholmodSolve:
     from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
 
-    if np.iscomplexobj(A.data):
-        raise TypeError("_cholmod takes real matrices only (see _cholmod_hermitian)")
     try:
-        f = cholesky(A, mode="supernodal")  # LLᵀ: a non-positive pivot raises
+        f = cholesky(A, mode="supernodal")  # LLᴴ: a non-positive pivot raises
     except CholmodNotPositiveDefiniteError as e:
         raise NotPositiveDefiniteError(f"CHOLMOD: matrix is not positive definite ({e})") from e
-    return f
-
-
-def realified(A: sps.spmatrix) -> sps.csc_matrix:
-    """The real symmetric (2n × 2n) form ``[[Re A, −Im A], [Im A, Re A]]`` of a Hermitian ``A``.
-
-    ``A (x + iy) = b + ic`` is the real system ``[[Re, −Im], [Im, Re]] [x; y] = [b; c]``; for
-    Hermitian ``A`` (``Re A`` symmetric, ``Im A`` antisymmetric) the block matrix is symmetric,
-    and positive definite exactly when ``A`` is (each eigenvalue of ``A`` appears twice)."""
-    A = sps.csc_matrix(A)
-    return sps.bmat([[A.real, -A.imag], [A.imag, A.real]], format="csc")
-
-
-def _cholmod_hermitian(A: sps.csc_matrix):
-    """CHOLMOD for a complex Hermitian ``A``, through its real symmetric form (:func:`realified`).
-
-    Why not scikit-sparse's complex (``CHOLMOD_COMPLEX``) factorization: with scikit-sparse
-    0.4.16 on Debian 12's ``/usr/bin/python3`` (3.11.2) it corrupts interpreter memory when its
-    solves drive ARPACK (``eigsh(..., OPinv=...)`` on a complex pencil): the process dies at
-    shutdown in ``Py_FinalizeEx`` freeing a wild pointer (issue 13). No complex matrix ever
-    reaches the binding now; the real form costs about twice the factor memory of the complex
-    one and a similar number of flops (a complex multiply-add is four real ones)."""
-    n = A.shape[0]
-    solve = _cholmod(realified(A))
-
-    def solve_complex(b: np.ndarray) -> np.ndarray:
-        y = solve(np.concatenate([b.real, b.imag], axis=0))
-        return y[:n] + 1j * y[n:]
-
-    return solve_complex
+    return _CholmodSolve(f)
 
 
 def spd_factor(A: sps.spmatrix, *, backend: str = "auto") -> SPDFactor:
@@ -220,8 +225,7 @@ def spd_factor(A: sps.spmatrix, *, backend: str = "auto") -> SPDFactor:
         if not has_cholmod():
             raise ImportError("backend='cholmod' needs scikit-sparse (pip install "
                               "'scikit-sparse>=0.4.16,<0.5'; Debian: libsuitesparse-dev)")
-        # Factor.__call__ solves A x = b, vectors or matrices
-        solve = _cholmod_hermitian(A) if dtype == np.complex128 else _cholmod(A)
+        solve = _cholmod(A)  # solves A x = b, vectors or matrices
     else:
         try:
             lu = sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,

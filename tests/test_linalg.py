@@ -124,31 +124,26 @@ def test_exactly_singular_superlu_is_not_positive_definite():
 
 
 @pytest.mark.skipif(not has_cholmod(), reason="CHOLMOD (scikit-sparse) not installed")
-def test_complex_hermitian_goes_through_the_real_form():
-    """A complex Hermitian matrix is factored as its real 2n × 2n form: the binding never sees
-    a complex matrix (its complex path corrupted memory under ARPACK, issue 13)."""
+def test_cholmod_factor_never_becomes_cyclic_garbage():
+    """A CHOLMOD factor held (through its SPDFactor) only by a reference cycle is freed by
+    reference count when the cycle is collected, never by the collector itself: the collector's
+    tp_clear of a scikit-sparse Factor made its __dealloc__ write through None (issue 13)."""
+    import gc
+
     import refimpl.linalg as L
 
-    seen = []
-    real_cholmod = L._cholmod
-
-    def spy(A):
-        seen.append(A.dtype)
-        return real_cholmod(A)
-
-    B = sps.random(40, 40, density=0.1, random_state=5) + 1j * sps.random(
-        40, 40, density=0.1, random_state=6)
-    A = (B @ B.conj().T + sps.identity(40)).tocsc()
-    L._cholmod = spy
-    try:
-        f = L.spd_factor(A, backend="cholmod")
-    finally:
-        L._cholmod = real_cholmod
-    assert seen == [np.dtype(np.float64)]
-    R = L.realified(A)
-    assert R.shape == (80, 80) and abs(R - R.T).max() == 0
-    b = np.arange(40) + 1j * np.arange(40)[::-1]
-    assert np.abs(A @ f(b) - b).max() < 1e-12 * np.abs(b).max() * 10
+    A, _ = _laplacian_system()
+    before = len(L._CHOLMOD_FACTORS)
+    f = spd_factor(A, backend="cholmod")
+    assert len(L._CHOLMOD_FACTORS) == before + 1
+    # the handle the solver holds references no Factor: only the module registry does
+    from sksparse.cholmod import Factor
+    assert not any(isinstance(r, Factor) for r in gc.get_referents(f._solve))
+    cycle = [f]
+    cycle.append(cycle)
+    del f, cycle
+    gc.collect()
+    assert len(L._CHOLMOD_FACTORS) == before
 
 
 @pytest.mark.skipif(not has_cholmod(), reason="CHOLMOD (scikit-sparse) not installed")
