@@ -6,16 +6,11 @@ from .errors import *  # noqa: F401,F403  (the typed MeshError hierarchy is publ
 from .errors import MeshError
 from .mesh import TriMesh
 
+from .scalar import cotan_laplacian, mass_matrix
+
 __version__ = "0.1.0"
 
-__all__ = ["TriMesh", "MeshError", "__version__"]
-
-try:  # the scalar operators land with the codegen pipeline
-    from .scalar import cotan_laplacian, mass_matrix  # noqa: F401
-
-    __all__ += ["cotan_laplacian", "mass_matrix"]
-except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not exist yet
-    pass
+__all__ = ["TriMesh", "MeshError", "cotan_laplacian", "mass_matrix", "__version__"]
 
 from . import face  # noqa: E402,F401  (face-based fields, notes Part I; chapter 01)
 from . import vertex  # noqa: E402,F401  (vertex-based fields, notes Part III; chapter 03)

@@ -17,9 +17,12 @@ import numpy as np
 from .topology import NEXT, PREV
 
 __all__ = [
+    "wrap_angle",
+    "corner_positions",
     "cross",
     "area_vectors_and_lengths",
     "face_metric",
+    "face_metric_fast",
     "corner_angles_from",
     "cotangents_from",
     "face_area_vectors",
@@ -41,6 +44,24 @@ __all__ = [
     "face_frames",
     "vertex_frames",
 ]
+
+
+def wrap_angle(x):
+    """Map angles (radians) to ``(−π, π]``, elementwise."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+def corner_positions(mesh, *, layouts: bool = False) -> np.ndarray:
+    """(nF, 3, 3) float64 corner positions ``P[f, k] = V[F[f, k]]`` of a mesh, the input of the
+    generated element kernels. ``layouts=True`` lets an intrinsic mesh (no ``V``) give its
+    per-face isometric layouts instead, for kernels that depend on the corners only up to a
+    rigid motion of each face."""
+    if layouts and getattr(mesh, "is_intrinsic", False):
+        return np.asarray(mesh.face_layouts)
+    F = np.asarray(mesh.F)
+    # np.take on the flat index is faster than V[F] for large meshes
+    return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -78,8 +99,8 @@ def area_vectors_and_lengths(V: np.ndarray, F: np.ndarray):
 _BLOCK = 16384  # faces per block in face_metric: the temporaries stay in cache
 
 
-def face_metric(V: np.ndarray, F: np.ndarray):
-    """Everything validation and the cotan Laplacian need from the positions, in one pass.
+def face_metric(V: np.ndarray, F: np.ndarray, *, fast: bool = True):
+    """Everything validation and the cotan Laplacian need from the positions.
 
     Returns ``(area_vectors, l2, areas, degenerate)``:
 
@@ -90,10 +111,31 @@ def face_metric(V: np.ndarray, F: np.ndarray):
     * ``degenerate`` (nF,) bool: |2 t|^2 <= (16 eps max_k l2_k)^2, the zero-area test of
       :func:`refimpl.validation.zero_area_faces` (same arithmetic).
 
+    This is the reference form (below, as written). ``fast=True`` (the default) evaluates the
+    same formulas by :func:`face_metric_fast` in one blocked pass; the two agree to rounding
+    (tested).
+    """
+    if fast:
+        return face_metric_fast(V, F)
+    V, F = np.asarray(V, dtype=np.float64), np.asarray(F)
+    p0, p1, p2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    area_vectors = np.cross(p1 - p0, p2 - p0)
+    opposite = (p2 - p1, p0 - p2, p1 - p0)  # the edge opposite corner k = 0, 1, 2
+    l2 = np.stack([np.einsum("fi,fi->f", d, d) for d in opposite], axis=1)
+    d2 = np.einsum("fi,fi->f", area_vectors, area_vectors)  # |2 t|^2
+    areas = 0.5 * np.sqrt(d2)
+    degenerate = d2 <= (16.0 * np.finfo(np.float64).eps * l2.max(axis=1)) ** 2
+    return area_vectors, l2, areas, degenerate
+
+
+def face_metric_fast(V: np.ndarray, F: np.ndarray):
+    """:func:`face_metric` in one pass over the positions (same formulas, same outputs to
+    rounding).
+
     The faces are processed in blocks of ``_BLOCK`` with one gather of the corner positions
-    per block and every product written out per coordinate: on large meshes this is several
-    times faster than whole-array temporaries (which are allocated, page-faulted and
-    streamed through memory once per operation). A loop over blocks, not over faces.
+    per block and every product written out per coordinate, so that no whole-array
+    temporary is allocated, page-faulted and streamed through memory once per operation.
+    A loop over blocks, not over faces.
     """
     n = len(F)
     area_vectors = np.empty((n, 3))
@@ -103,7 +145,7 @@ def face_metric(V: np.ndarray, F: np.ndarray):
     eps16 = 16.0 * np.finfo(np.float64).eps
     for s in range(0, n, _BLOCK):
         e = min(s + _BLOCK, n)
-        P = np.take(V, F[s:e], axis=0)  # (b, 3, 3): take is about 2x faster than V[F]
+        P = np.take(V, F[s:e], axis=0)  # (b, 3, 3) corner positions of the block
         ax, ay, az = (P[:, 2, i] - P[:, 1, i] for i in range(3))  # edge opposite corner 0
         bx, by, bz = (P[:, 0, i] - P[:, 2, i] for i in range(3))  # ... corner 1
         cx, cy, cz = (P[:, 1, i] - P[:, 0, i] for i in range(3))  # ... corner 2
@@ -162,8 +204,7 @@ def face_areas_from_lengths(l2: np.ndarray) -> np.ndarray:
     A = ¼ √((a + (b + c)) (c − (a − b)) (c + (a − b)) (a + (b − c))), parentheses as written
     (W. Kahan, "Miscalculating area and angles of a needle-like triangle", 2014). Accurate to a
     few ulps even on needles, where the squared-length form 16A² = 2(ab+bc+ca) − (a²+b²+c²)
-    loses eps l_max²/A relative (measured with that form: legs 1, base 1e-5 -> 4e-8, base 1e-7
-    -> 4e-4). A violated triangle inequality gives 0 (the validation rejects such faces)."""
+    loses eps l_max²/A relative. A violated triangle inequality gives 0 (the validation rejects such faces)."""
     L = np.sort(np.sqrt(np.asarray(l2, dtype=np.float64)), axis=1)
     c, b, a = L[:, 0], L[:, 1], L[:, 2]
     prod = (a + (b + c)) * (c - (a - b)) * (c + (a - b)) * (a + (b - c))

@@ -15,9 +15,9 @@ Backends
 ``"splu"``
     SuperLU from SciPy (always available), used as an SPD solver: minimum-degree ordering on
     ``Aᵀ + A`` in symmetric mode with diagonal pivots, so the fill-reducing order survives
-    (partial pivoting destroys it: 300× slower on a 30k-edge Hodge Laplacian). About 5–20×
-    slower than CHOLMOD on surface Laplacians with 10⁵–10⁶ unknowns and it needs more memory,
-    since it stores both triangular factors.
+    (partial pivoting would destroy it). Slower than CHOLMOD on large surface Laplacians
+    (``benchmarks/`` measures by how much), and it needs more memory, since it stores both
+    triangular factors.
 ``"auto"`` (default)
     CHOLMOD when it imports, else SuperLU. ``REFIMPL_SOLVER=splu`` (or ``cholmod``) in the
     environment overrides ``"auto"``, so a whole run can be pinned to one backend.
@@ -38,7 +38,9 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
 __all__ = ["SPDFactor", "spd_factor", "spd_solve", "has_cholmod", "default_backend",
-           "shift_invert_operator", "NotPositiveDefiniteError", "NotHermitianError"]
+           "shift_invert_operator", "smallest_eigenpairs", "pinned_factor", "pinned_solve",
+           "PinnedFactor", "principal_submatrix", "diag_csr",
+           "NotPositiveDefiniteError", "NotHermitianError"]
 
 BACKENDS = ("auto", "cholmod", "splu")
 
@@ -215,3 +217,153 @@ def shift_invert_operator(A: sps.spmatrix, M: sps.spmatrix, sigma: float, *,
     f = spd_factor(sps.csc_matrix(A) - sigma * sps.csc_matrix(M), backend=backend)
     op = sla.LinearOperator(A.shape, matvec=f.solve, matmat=f.solve, dtype=f.dtype)
     return op, f
+
+
+def diag_csr(values, dtype=None) -> sps.csr_matrix:
+    """(n, n) CSR matrix with diagonal ``values`` (their dtype, or ``dtype``): one entry per
+    row, sorted indices, int32 indices while they fit."""
+    values = np.asarray(values, dtype=dtype)
+    n = len(values)
+    it = np.int32 if n < 2**31 - 1 else np.int64
+    return sps.csr_matrix((values, np.arange(n, dtype=it), np.arange(n + 1, dtype=it)),
+                          shape=(n, n))
+
+
+def smallest_eigenpairs(A: sps.spmatrix, M: sps.spmatrix, sigma: float, n_ritz: int, *,
+                        v0=None, tol: float = 0.0, ncv: int | None = None,
+                        vectors: bool = True, opinv="spd", info: dict | None = None):
+    """The ``n_ritz`` eigenpairs of the pencil ``A x = λ M x`` nearest ``σ``, ascending, by
+    shift-invert Lanczos (ARPACK ``eigsh`` in mode ``which="LM"`` about ``σ``).
+
+    Parameters
+    ----------
+    A, M : (n, n) sparse Hermitian; for the default ``opinv="spd"``, ``A`` positive
+        semi-definite, ``M`` positive definite and ``σ < 0``, so that ``A − σM`` is factored
+        once by :func:`shift_invert_operator` (sparse Cholesky) and every Lanczos step is a pair
+        of triangular solves.
+    sigma : the shift (units of λ).
+    n_ritz : how many Ritz pairs ARPACK computes (callers keep spares above the ones they need,
+        so that a cluster is not cut).
+    v0 : start vector (n,) or None (ARPACK's random one); ``tol``, ``ncv`` as in ``eigsh``.
+    vectors : False returns the eigenvalues only.
+    opinv : ``"spd"`` (above), a LinearOperator for ``(A − σM)⁻¹`` built by the caller (reused
+        over several runs), or None: SciPy factors ``A − σM`` itself by a general sparse LU
+        (for pencils that need not be definite, e.g. a check that ``A`` is PSD at all).
+    info : dict or None; with ``opinv="spd"`` it receives ``factor_s``, ``lanczos_s``,
+        ``solves`` (triangular-solve pairs) and ``backend``.
+
+    Returns
+    -------
+    ``(λ (n_ritz,), X (n, n_ritz))`` sorted by ascending ``λ`` (X M-orthogonal, not
+    normalized), or ``λ`` alone with ``vectors=False``.
+    """
+    import time
+
+    fac = None
+    if isinstance(opinv, str):
+        if opinv != "spd":
+            raise ValueError(f"opinv must be 'spd', a LinearOperator or None, got {opinv!r}")
+        op, fac = shift_invert_operator(A, M, sigma)
+        count = [0]
+
+        def solve(b):
+            count[0] += 1 if b.ndim == 1 else b.shape[1]
+            return fac.solve(b)
+
+        opinv = sla.LinearOperator(A.shape, matvec=solve, matmat=solve, dtype=op.dtype)
+    kw = {} if ncv is None else {"ncv": ncv}
+    t0 = time.perf_counter()
+    out = sla.eigsh(A.tocsc(), k=n_ritz, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, tol=tol,
+                    OPinv=opinv, return_eigenvectors=vectors, **kw)
+    if info is not None and fac is not None:
+        info.update(factor_s=fac.seconds, lanczos_s=time.perf_counter() - t0, solves=count[0],
+                    backend=fac.backend)
+    if not vectors:
+        return np.sort(out)
+    w, X = out
+    order = np.argsort(w)
+    return w[order], X[:, order]
+
+
+def principal_submatrix(A: sps.spmatrix, keep: np.ndarray) -> sps.csc_matrix:
+    """``A[keep][:, keep]`` for a **symmetric** ``A``, as CSC, by one vectorized mask over the
+    stored entries.
+
+    ``A`` (n × n) sparse symmetric; ``keep`` (k,) sorted distinct indices into ``range(n)``.
+    The result is the principal k × k submatrix, rows and columns in the order of ``keep``
+    (same values, no arithmetic). The kept entries of the CSR arrays stay in row order and,
+    since the renumbering is monotone, in column order within each row, so the reduced CSR
+    arrays are built directly (no sort); read as CSC they are the transpose, which equals the
+    submatrix by symmetry. O(nnz), with no intermediate (k × n) matrix as SciPy's two
+    successive fancy indexings build."""
+    A = sps.csr_matrix(A)
+    if not A.has_sorted_indices:
+        A = A.sorted_indices()
+    n, k = A.shape[0], len(keep)
+    itype = np.int32 if A.nnz < 2**31 - 1 else np.int64
+    new = np.full(n, -1, dtype=itype)
+    new[keep] = np.arange(k, dtype=itype)
+    rows = np.repeat(new, np.diff(A.indptr))
+    cols = new[A.indices]
+    ok = (rows >= 0) & (cols >= 0)
+    indptr = np.zeros(k + 1, dtype=itype)
+    np.cumsum(np.bincount(rows[ok], minlength=k), out=indptr[1:])
+    return sps.csc_matrix((A.data[ok], cols[ok], indptr), shape=(k, k))
+
+
+@dataclass
+class PinnedFactor:
+    """A factored principal submatrix ``A[free][:, free]`` of a symmetric PSD ``A`` (n × n)
+    whose remaining unknowns are fixed to 0. :meth:`solve` maps ``b`` (n,) or (n, k) to ``x``
+    of the same shape with ``A[free] x = b[free]`` and ``x = 0`` off ``free``. ``factor`` is
+    the :class:`SPDFactor` (None when nothing is free); ``extract_seconds`` and
+    ``factor_seconds`` are the wall times of the submatrix extraction and the factorization."""
+
+    n: int
+    free: np.ndarray
+    factor: SPDFactor | None
+    extract_seconds: float
+    factor_seconds: float
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.zeros(np.shape(b))
+        if self.factor is not None:
+            x[self.free] = self.factor.solve(b[self.free])
+        return x
+
+    __call__ = solve
+
+
+def pinned_factor(A: sps.spmatrix, fixed: np.ndarray) -> PinnedFactor:
+    """Factor a symmetric positive semi-definite ``A`` with the unknowns flagged in ``fixed``
+    ((n,) bool) set to 0, so that the rest is definite: one unknown per kernel direction
+    (e.g. per connected component for a Laplacian) is enough. Raises
+    :class:`NotPositiveDefiniteError` when the reduced matrix is still singular."""
+    import time
+
+    free = np.flatnonzero(~np.asarray(fixed, dtype=bool))
+    t0 = time.perf_counter()
+    sub = principal_submatrix(A, free)
+    t1 = time.perf_counter()
+    fac = spd_factor(sub) if len(free) else None
+    return PinnedFactor(A.shape[0], free, fac, t1 - t0, time.perf_counter() - t1)
+
+
+def pinned_solve(A: sps.spmatrix, b: np.ndarray, pins: np.ndarray, *,
+                 timings: dict | None = None, key: str = "") -> np.ndarray:
+    """Solve the symmetric positive semi-definite ``A x = b`` whose kernel is removed by fixing
+    the unknowns ``pins`` to 0 (:func:`pinned_factor`). ``b`` (n,) or (n, k) must be
+    compatible (orthogonal to the kernel); it is not re-checked. Returns ``x`` with ``b``'s
+    shape, 0 at the pins. With a dict ``timings``, the factorization and solve wall seconds go
+    to ``"factor_<key>"`` and ``"solve_<key>"``."""
+    import time
+
+    fixed = np.zeros(A.shape[0], bool)
+    fixed[np.asarray(pins, dtype=np.int64)] = True
+    pf = pinned_factor(A, fixed)
+    t1 = time.perf_counter()
+    x = pf.solve(b)
+    if timings is not None and pf.factor is not None:
+        timings["factor_" + key] = pf.factor_seconds
+        timings["solve_" + key] = time.perf_counter() - t1
+    return x

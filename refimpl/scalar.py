@@ -19,28 +19,19 @@ import numpy as np
 import scipy.sparse as sps
 
 from ._generated import p1
-from .geometry import face_metric
-from .topology import vertex_csr_pattern
+from .geometry import corner_positions, cotangents_from, face_metric
+from .linalg import diag_csr
+from .topology import NEXT, PREV, vertex_csr_pattern
 
-__all__ = ["cotan_laplacian", "mass_matrix", "MASS_KINDS"]
+__all__ = ["cotan_laplacian", "cotan_laplacian_fast", "mass_matrix", "vertex_pattern",
+           "MASS_KINDS"]
 
 MASS_KINDS = ("galerkin", "barycentric", "voronoi", "mixed")
 
-# local edge k joins corner NEXT[k] to corner PREV[k]
-_NEXT = np.array([1, 2, 0])
-_PREV = np.array([2, 0, 1])
-_DIAG = np.arange(3)
 
 
 def _corners(mesh) -> np.ndarray:
-    """(nF, 3, 3) corner positions P[f, k] = V[F[f, k]], the kernels' input. An intrinsic
-    mesh (no V) gives its per-face isometric layouts instead: the kernels used here depend
-    on the corners only up to a rigid motion of each face."""
-    if getattr(mesh, "is_intrinsic", False):
-        return np.asarray(mesh.face_layouts)
-    F = np.asarray(mesh.F)
-    # np.take on the flat index is about twice as fast as V[F] for large meshes
-    return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
+    return corner_positions(mesh, layouts=True)
 
 
 _BLOCK = 16384  # faces per block for per-corner kernels (the kernels' own chunk size)
@@ -77,14 +68,7 @@ def _n_vertices(mesh) -> int:
     return int(np.asarray(mesh.V).shape[0])
 
 
-def _diagonal(values: np.ndarray) -> sps.csr_matrix:
-    n = len(values)
-    idx = np.arange(n, dtype=np.int32 if n < 2**31 else np.int64)
-    indptr = np.arange(n + 1, dtype=idx.dtype)
-    return sps.csr_matrix((values, idx, indptr), shape=(n, n))
-
-
-def _pattern(mesh):
+def vertex_pattern(mesh):
     """(indptr, indices, source) of :func:`refimpl.topology.vertex_csr_pattern`: cached on a
     TriMesh, computed from ``mesh.edges`` for a duck-typed mesh."""
     pattern = getattr(mesh, "_vertex_pattern", None)
@@ -129,7 +113,7 @@ def _assemble_symmetric(mesh, off: np.ndarray, diag: np.ndarray) -> sps.csr_matr
     n_e = len(np.asarray(mesh.edges))
     per_edge = np.bincount(face_edges.ravel(), weights=off.ravel(), minlength=n_e)
     per_vertex = np.bincount(F.ravel(), weights=diag.ravel(), minlength=n)
-    indptr, indices, source = _pattern(mesh)
+    indptr, indices, source = vertex_pattern(mesh)
     data = np.take(np.concatenate([per_vertex, per_edge]), source)
     # Fresh index arrays per matrix: the cached pattern is read-only and shared.
     out = sps.csr_matrix((data, indices.copy(), indptr.copy()), shape=(n, n))
@@ -137,27 +121,60 @@ def _assemble_symmetric(mesh, off: np.ndarray, diag: np.ndarray) -> sps.csr_matr
     return out
 
 
-def cotan_laplacian(mesh) -> sps.csr_matrix:
+def cotan_laplacian(mesh, *, fast: bool = True) -> sps.csr_matrix:
     """Conforming (P1) cotan Laplacian, positive semi-definite.
 
-    Notes Part I §3, Eq. 11: ``(L f)_i = Σ_j ½ (cot α_ij + cot β_ij)(f_i − f_j)``,
-    assembled from the element stiffness ``∫_t ∇φ_i · ∇φ_j dA`` (kernel
-    ``p1_stiffness_from_lengths`` on the mesh's cached squared edge lengths and areas; its
-    off-diagonal entries are ``−½ cot`` of the opposite angle).
+    Notes Part I §3, Eq. 11: ``(L f)_i = Σ_j ½ (cot α_ij + cot β_ij)(f_i − f_j)``, the
+    stiffness matrix ``∫ ∇φ_i · ∇φ_j dA`` of the hat functions.
+
+    Reference form (the code below, as a student reads Eq. 11): corner k of face t has the
+    angle θ_k opposite its local edge k, which joins the vertices ``i = F[t, k+1]`` and
+    ``j = F[t, k+2]``. Each such (face, corner) adds the triplets ``+½ cot θ_k`` at (i, i)
+    and (j, j) and ``−½ cot θ_k`` at (i, j) and (j, i); summing the triplets (the COO → CSR
+    conversion adds duplicates) collects the two cotangents α_ij, β_ij of an interior edge and
+    the one of a boundary edge. The cotangents come from the squared edge lengths ℓ and the
+    area, ``cot θ_k = (ℓ_{k+1} + ℓ_{k+2} − ℓ_k) / (4|t|)``
+    (:func:`refimpl.geometry.cotangents_from`).
+
+    ``fast=True`` (the default) gives the same matrix to rounding (tested) from
+    :func:`cotan_laplacian_fast`: the generated element kernel ``p1_stiffness_from_lengths``
+    of chapter 00 evaluated block by block, laid out in the mesh's precomputed CSR pattern
+    (no triplets, no sort).
 
     Parameters
     ----------
-    mesh : TriMesh or duck-typed mesh with ``V``, ``F``, ``edges``, ``face_edges``.
+    mesh : TriMesh (or intrinsic mesh), or a duck-typed mesh with ``V``, ``F``, ``edges``,
+        ``face_edges``.
 
     Returns
     -------
-    scipy.sparse.csr_matrix, shape (nV, nV), float64
+    scipy.sparse.csr_matrix, shape (nV, nV), float64, sorted indices
         Symmetric, ``L @ 1 = 0``, ``fᵀ L f = ∫ |∇f|² dA ≥ 0`` (twice the Dirichlet
         energy). Off-diagonal entries are ``−½(cot α + cot β)`` (negative on a
         Delaunay mesh); dimensionless (scale-invariant in 2D). Equals
         ``-igl.cotmatrix(V, F)``. On a boundary edge only the one existing angle
         contributes (natural, i.e. Neumann, boundary condition).
     """
+    if fast:
+        return cotan_laplacian_fast(mesh)
+    F = np.asarray(mesh.F)
+    l2, area = _metric(mesh)
+    half_cot = 0.5 * cotangents_from(l2, area)  # (nF, 3): ½ cot θ_k for local edge k
+    i, j = F[:, NEXT], F[:, PREV]  # the end points of local edge k
+    rows = np.concatenate([i, j, i, j], axis=None)
+    cols = np.concatenate([j, i, i, j], axis=None)
+    vals = np.concatenate([-half_cot, -half_cot, half_cot, half_cot], axis=None)
+    n = _n_vertices(mesh)
+    L = sps.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+    L.sort_indices()
+    return L
+
+
+def cotan_laplacian_fast(mesh) -> sps.csr_matrix:
+    """:func:`cotan_laplacian` from the generated element stiffness
+    ``∫_t ∇φ_i · ∇φ_j dA`` (kernel ``p1_stiffness_from_lengths`` on the mesh's cached squared
+    edge lengths and areas; its off-diagonal entries are ``−½ cot`` of the opposite angle),
+    summed per edge and per vertex and laid out in the mesh's precomputed CSR pattern."""
     l2, area = _metric(mesh)
     # The intrinsic kernel reuses the mesh's cached metric (no second pass over V[F]).
     off, diag = _element_entries(
@@ -221,5 +238,5 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
         kernel = {"voronoi": p1.circumcentric_areas_from_lengths,
                   "mixed": p1.mixed_voronoi_areas_from_lengths}[kind]
         per_corner = kernel(*_metric(mesh))
-    return _diagonal(np.bincount(F.ravel(), weights=per_corner.ravel(),
+    return diag_csr(np.bincount(F.ravel(), weights=per_corner.ravel(),
                                  minlength=_n_vertices(mesh)))

@@ -29,7 +29,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
+from ..cycles import edge_vertex_incidence, face_edge_incidence
+from ..linalg import diag_csr
 from .errors import IndefiniteHodgeStarError
+from .whitney import whitney_mass_matrix
 
 __all__ = ["d0", "d1", "star0", "star1", "star2", "delta1", "delta2", "STAR_KINDS",
            "diagonal", "check_positive"]
@@ -38,17 +41,9 @@ STAR_KINDS = ("circumcentric", "barycentric")
 STAR1_KINDS = STAR_KINDS + ("whitney",)
 
 
-def _index_dtype(n: int):
-    return np.int32 if n < 2**31 - 1 else np.int64
-
-
 def diagonal(values: np.ndarray) -> sps.csr_matrix:
-    """Diagonal CSR matrix with the given diagonal (sorted indices, one entry per row)."""
-    values = np.asarray(values, dtype=np.float64)
-    n = len(values)
-    dt = _index_dtype(n + 1)
-    return sps.csr_matrix((values, np.arange(n, dtype=dt), np.arange(n + 1, dtype=dt)),
-                          shape=(n, n))
+    """Real diagonal CSR matrix with the given diagonal (:func:`refimpl.linalg.diag_csr`)."""
+    return diag_csr(values, np.float64)
 
 
 def d0(mesh) -> sps.csr_matrix:
@@ -60,13 +55,7 @@ def d0(mesh) -> sps.csr_matrix:
         ``(d0 f)_e = f_j − f_i`` for ``mesh.edges[e] = (i, j)``, i < j: the line integral of
         ∇f along the oriented edge (notes Part II §3.1, ``d0 ≡ ∇``). Two entries per row.
     """
-    E = np.asarray(mesh.edges)
-    nE, nV = len(E), mesh.n_vertices
-    dt = _index_dtype(2 * nE + 1)
-    indices = E.astype(dt).ravel()  # (i, j) with i < j: already sorted within each row
-    data = np.tile(np.array([-1.0, 1.0]), nE)
-    indptr = np.arange(0, 2 * nE + 1, 2, dtype=dt)
-    return sps.csr_matrix((data, indices, indptr), shape=(nE, nV))
+    return edge_vertex_incidence(mesh)
 
 
 def d1(mesh) -> sps.csr_matrix:
@@ -79,15 +68,7 @@ def d1(mesh) -> sps.csr_matrix:
         around face f, counter-clockwise seen from outside (notes Part II §3.1,
         ``d1 ≡ ∇×``). Three entries per row, sorted by edge index. ``d1 @ d0 = 0``.
     """
-    fe = np.asarray(mesh.face_edges)
-    s = np.asarray(mesh.face_edge_signs)
-    nF, nE = fe.shape[0], mesh.n_edges
-    order = np.argsort(fe, axis=1, kind="stable")
-    dt = _index_dtype(3 * nF + 1)
-    indices = np.take_along_axis(fe, order, axis=1).astype(dt).ravel()
-    data = np.take_along_axis(s, order, axis=1).ravel()
-    indptr = np.arange(0, 3 * nF + 1, 3, dtype=dt)
-    return sps.csr_matrix((data, indices, indptr), shape=(nF, nE))
+    return face_edge_incidence(mesh)
 
 
 def _check_kind(kind: str, allowed) -> None:
@@ -132,8 +113,6 @@ def star1(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
     """
     _check_kind(kind, STAR1_KINDS)
     if kind == "whitney":
-        from .whitney import whitney_mass_matrix
-
         return whitney_mass_matrix(mesh)
     return diagonal(star1_diagonal(mesh, kind))
 

@@ -85,8 +85,8 @@ system itself: a failed Cholesky (CHOLMOD reports a non-positive pivot, SuperLU 
 zero one), or an upper bound ``λ_min(K)/‖K‖∞ ≤ FREE_NULL_RTOL = 1e-12`` from two steps of
 block inverse iteration (4 vectors) on the stored factor, raises
 :class:`~refimpl.edge.errors.FreeNullSpaceError` with a shift-invert Lanczos basis of the
-undetermined directions (measured on lionstatue.obj, 95k edges: test 0.15 s beside a 0.70 s
-factorization; the error path, with the basis and its description, about 5 s). A genuine
+undetermined directions (the test reuses the factor, so it costs a fraction of the
+factorization; only the error path pays for the Lanczos basis and its description). A genuine
 direction seen only weakly (λ/‖K‖ below 1e-12) is reported as null as well: the solution
 would carry no reliable digits along it.
 """
@@ -97,12 +97,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sps
+import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import dijkstra
 
-from .dec import d1, diagonal, star0_diagonal
+from ..linalg import NotPositiveDefiniteError, shift_invert_operator, spd_factor
+from .dec import d1, diagonal, star0_diagonal, star1_diagonal
 from .errors import FormShapeError, FreeNullSpaceError, SingularDesignError
-from ..linalg import NotPositiveDefiniteError, spd_factor
-from .hodge import harmonic_basis, harmonic_dimension, sparse_lu
+from .hodge import harmonic_basis, harmonic_dimension, hodge_decomposition, sparse_lu
 from .laplacian import hodge_laplacian_1, integrated_codifferential
 from .whitney import whitney_basis
 
@@ -467,12 +468,6 @@ def _free_null_error(mesh, K: sps.spmatrix, kind: str) -> FreeNullSpaceError:
     component's constant fields (parallel), and the ⋆1-fractions of the exact (gradient) and
     harmonic (cohomology class) parts of its tangential Hodge decomposition with the
     barycentric star (always positive)."""
-    import scipy.sparse.linalg as sla
-
-    from ..linalg import shift_invert_operator
-    from .hodge import hodge_decomposition
-    from .dec import star1_diagonal
-
     nE = mesh.n_edges
     scale = _norm_inf(K)
     g = np.asarray(mesh.component_genus)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 __all__ = ["EdgeFormError", "FormShapeError", "IndefiniteHodgeStarError", "SingularDesignError",
            "FreeNullSpaceError"]
 
@@ -22,8 +24,6 @@ class IndefiniteHodgeStarError(EdgeFormError):
     remesh."""
 
     def __init__(self, message: str, indices=()):
-        import numpy as np
-
         self.indices = np.asarray(indices, dtype=np.int64)
         super().__init__(message)
 
@@ -53,8 +53,6 @@ class FreeNullSpaceError(SingularDesignError):
 
     def __init__(self, message: str, null_vectors=None, components=(), eigenvalues=(),
                  largest_edges=()):
-        import numpy as np
-
         self.null_vectors = (np.zeros((0, 0)) if null_vectors is None
                              else np.asarray(null_vectors, dtype=np.float64))
         self.components = np.asarray(components, dtype=np.int64)

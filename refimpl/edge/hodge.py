@@ -29,10 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sps
-from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
+from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
-from ..linalg import spd_factor
+from ..cycles import min_id_graph, min_id_spanning_forest
+from ..linalg import pinned_solve
 from .dec import check_positive, d0, d1, diagonal, star1_diagonal
 from .errors import EdgeFormError, FormShapeError
 from .laplacian import check_boundary
@@ -48,64 +49,22 @@ def sparse_lu(A: sps.spmatrix):
     return splu(sps.csc_matrix(A), permc_spec="COLAMD")
 
 
-def _spd_solver(A: sps.spmatrix):
-    """Sparse Cholesky solver (:func:`refimpl.linalg.spd_factor`, CHOLMOD when installed) for
-    the pinned Poisson systems: the vertex one is the P1 stiffness matrix ``d0ᵀ ⋆1 d0``
-    (positive semi-definite on every mesh, even where the circumcentric ⋆1 has negative
-    entries, since it is ∫|∇f|²), the face one ``d1 ⋆1⁻¹ d1ᵀ`` is only formed once ⋆1 > 0
-    was checked; with one unknown pinned per kernel direction both are definite."""
-    return spd_factor(A).solve
-
-
 def solve_pinned(A: sps.csr_matrix, b: np.ndarray, groups: np.ndarray, singular: np.ndarray,
                  timings: dict | None = None, key: str = "") -> np.ndarray:
     """Solve ``A x = b`` for symmetric A whose kernel is spanned by the indicator vectors of
     the groups flagged in ``singular`` (``groups`` (n,) labels, ``singular`` bool per label).
 
-    Pins the first unknown of each singular group to 0 (row and column removed), solves the
-    reduced nonsingular system by sparse Cholesky (:func:`refimpl.linalg.spd_factor`), and
-    returns x (n,) or (n, k). The caller
-    projects the pinned null space as it needs. ``b`` must be orthogonal to the kernel (it is
-    for every right-hand side built here; compatibility is not re-checked). If ``timings``
-    is a dict, the wall seconds of the factorization and of the solve are stored under
+    Pins the first unknown of each singular group to 0 and solves the reduced, definite system
+    by sparse Cholesky (:func:`refimpl.linalg.pinned_solve`); returns x (n,) or (n, k). The
+    vertex system is the P1 stiffness matrix ``d0ᵀ ⋆1 d0`` (positive semi-definite on every
+    mesh, even where the circumcentric ⋆1 has negative entries, since it is ∫|∇f|²), the face
+    one ``d1 ⋆1⁻¹ d1ᵀ`` is only formed once ⋆1 > 0 was checked. The caller projects the
+    pinned null space as it needs. ``b`` must be orthogonal to the kernel (it is for every
+    right-hand side built here; compatibility is not re-checked). If ``timings`` is a dict,
+    the wall seconds of the factorization and of the solve are stored under
     ``"factor_<key>"`` and ``"solve_<key>"``."""
-    import time
-
-    n = A.shape[0]
     labels, first = np.unique(groups, return_index=True)
-    pins = first[singular[labels]]
-    keep = np.ones(n, bool)
-    keep[pins] = False
-    x = np.zeros(b.shape)
-    if keep.any():
-        Ak = A[keep][:, keep]
-        t0 = time.perf_counter()
-        solve = _spd_solver(Ak)
-        t1 = time.perf_counter()
-        x[keep] = solve(b[keep])
-        if timings is not None:
-            timings["factor_" + key] = t1 - t0
-            timings["solve_" + key] = time.perf_counter() - t1
-    return x
-
-
-def _dedup_graph(u, v, eid, n_nodes):
-    """Symmetric CSR graph with weight eid + 1 per (u, v) pair, keeping the smallest edge id
-    for repeated pairs and dropping self loops (so the MST's data gives back edge ids)."""
-    ok = u != v
-    u, v, eid = u[ok], v[ok], eid[ok]
-    a, b = np.minimum(u, v), np.maximum(u, v)
-    order = np.lexsort((eid, b, a))
-    a, b, eid = a[order], b[order], eid[order]
-    first = np.ones(len(a), bool)
-    first[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
-    a, b, eid = a[first], b[first], eid[first]
-    return sps.csr_matrix(((eid + 1).astype(np.float64), (a, b)), shape=(n_nodes, n_nodes))
-
-
-def _tree_edges(graph) -> np.ndarray:
-    mst = minimum_spanning_tree(graph)
-    return (mst.data.astype(np.int64) - 1) if mst.nnz else np.zeros(0, np.int64)
+    return pinned_solve(A, b, first[singular[labels]], timings=timings, key=key)
 
 
 def _setup(mesh, boundary: str):
@@ -136,8 +95,8 @@ def cohomology_generators(mesh, boundary: str = "tangential") -> np.ndarray:
     nV, nE, nF = mesh.n_vertices, mesh.n_edges, mesh.n_faces
     eids = np.arange(nE)
     node = np.where(vert_ok, np.arange(nV), nV)  # collapsed boundary -> node nV
-    prim = _dedup_graph(node[E[:, 0]][edge_ok], node[E[:, 1]][edge_ok], eids[edge_ok], nV + 1)
-    T = _tree_edges(prim)
+    prim = min_id_graph(node[E[:, 0]][edge_ok], node[E[:, 1]][edge_ok], eids[edge_ok], nV + 1)
+    T = min_id_spanning_forest(prim)
     in_T = np.zeros(nE, bool)
     in_T[T] = True
     ef = np.asarray(mesh.edge_faces)
@@ -147,8 +106,8 @@ def cohomology_generators(mesh, boundary: str = "tangential") -> np.ndarray:
     dual_ok = edge_ok & ~in_T
     if boundary == "normal":
         dual_ok &= ~np.asarray(mesh.is_boundary_edge)
-    dual = _dedup_graph(fa[dual_ok], fb[dual_ok], eids[dual_ok], nF + 1)
-    C = _tree_edges(dual)
+    dual = min_id_graph(fa[dual_ok], fb[dual_ok], eids[dual_ok], nF + 1)
+    C = min_id_spanning_forest(dual)
     in_C = np.zeros(nE, bool)
     in_C[C] = True
     gens = np.flatnonzero(edge_ok & ~in_T & ~in_C)

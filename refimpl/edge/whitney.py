@@ -7,13 +7,10 @@ import numpy as np
 import scipy.sparse as sps
 
 from .._generated import whitney as _w
+from ..geometry import corner_positions
 from .errors import FormShapeError
 
 __all__ = ["whitney", "whitney_texture", "whitney_mass_matrix", "whitney_basis"]
-
-
-def _corners(mesh) -> np.ndarray:
-    return np.asarray(mesh.V)[np.asarray(mesh.F)]
 
 
 def _form(mesh, c, degree: int) -> np.ndarray:
@@ -50,7 +47,7 @@ def whitney_basis(mesh, face, barycentric) -> np.ndarray:
     ``edges[e, 0]`` to ``edges[e, 1]``) and 0 along every other edge.
     """
     face, B = _points(mesh, face, barycentric)
-    W = _w.whitney_basis(B, _corners(mesh)[face])
+    W = _w.whitney_basis(B, corner_positions(mesh)[face])
     return W * np.asarray(mesh.face_edge_signs)[face][..., None]
 
 
@@ -115,7 +112,7 @@ def whitney_mass_matrix(mesh) -> sps.csr_matrix:
     L2 norm² of the Whitney interpolant of c. On an intrinsic mesh (no V) the per-face
     isometric layouts stand in for the corners: the element mass is invariant under rigid
     motions of each face."""
-    P = mesh.face_layouts if getattr(mesh, "is_intrinsic", False) else _corners(mesh)
+    P = corner_positions(mesh, layouts=True)
     local = _w.whitney_mass(np.asarray(P))
     s = np.asarray(mesh.face_edge_signs)
     local = local * s[:, :, None] * s[:, None, :]

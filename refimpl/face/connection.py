@@ -40,10 +40,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
-from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field
+from ..cycles import bfs_spanning_forest, tree_cycles
+from ..geometry import wrap_angle
+from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field, to_complex
 
 __all__ = [
     "ConnectionError_",
@@ -69,22 +69,10 @@ class ConnectionError_(FaceFieldError):
     """
 
 
-def wrap_angle(x):
-    """Map angles (radians) to ``(−π, π]``, elementwise."""
-    x = np.asarray(x, dtype=np.float64)
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
-
-
 def interior_edges(mesh) -> np.ndarray:
     """(nEi,) int64: the canonical (primal) index of each dual edge, ascending."""
     _require_mesh(mesh)
     return np.flatnonzero(~np.asarray(mesh.is_boundary_edge)).astype(np.int64)
-
-
-def _diag(x):
-    n = len(x)
-    return sps.csr_matrix((np.asarray(x, dtype=np.float64), np.arange(n), np.arange(n + 1)),
-                          shape=(n, n))
 
 
 def dual_incidence(mesh) -> sps.csr_matrix:
@@ -179,7 +167,6 @@ def _as_complex(mesh, u, n=1):
         return arr.astype(np.complex128)
     if n != 1:
         raise FieldShapeError("for n > 1 pass the power representation, (nF,) complex")
-    from .frames import to_complex
     return to_complex(mesh, check_face_field(mesh, arr))
 
 
@@ -255,26 +242,6 @@ class DualGenerators:
     roots: np.ndarray
 
 
-def _spanning_tree_edges(n_nodes, u, v, eid):
-    """Edge ids of a BFS spanning forest of the undirected graph (u, v) and each node's root."""
-    A = sps.csr_matrix((np.ones(2 * len(u)), (np.r_[u, v], np.r_[v, u])), shape=(n_nodes, n_nodes))
-    lab_n, labels = connected_components(A, directed=False)
-    _, roots = np.unique(labels, return_index=True)
-    pred = np.full(n_nodes, -9999, dtype=np.int64)
-    for r in roots:  # one BFS per connected component (not per element)
-        _, p = breadth_first_order(A, int(r), directed=False, return_predecessors=True)
-        reached = p >= 0
-        pred[reached] = p[reached]
-    child = np.flatnonzero(pred >= 0)
-    parent = pred[child]
-    # map each (child, parent) tree link back to one graph edge id
-    key = np.minimum(u, v) * n_nodes + np.maximum(u, v)
-    order = np.argsort(key, kind="stable")
-    want = np.minimum(child, parent) * n_nodes + np.maximum(child, parent)
-    pos = np.searchsorted(key[order], want)
-    return eid[order][pos], roots, labels
-
-
 def dual_generators(mesh) -> DualGenerators:
     """Tree–cotree generators of the dual graph's first homology (module docstring).
 
@@ -287,7 +254,7 @@ def dual_generators(mesh) -> DualGenerators:
     nEi = len(ie)
     ef = np.asarray(mesh.edge_faces)[ie]
     nF = mesh.n_faces
-    tree_ids, roots, flab = _spanning_tree_edges(nF, ef[:, 0], ef[:, 1], np.arange(nEi))
+    tree_ids, roots, flab = bfs_spanning_forest(nF, ef[:, 0], ef[:, 1], np.arange(nEi))
     dual_tree = np.zeros(nEi, dtype=bool)
     dual_tree[tree_ids] = True
     # primal spanning forest on edges not crossed by T*, boundary vertices merged into node nV
@@ -297,7 +264,7 @@ def dual_generators(mesh) -> DualGenerators:
     rest = ie[~dual_tree]
     u, v = node[E[rest, 0]], node[E[rest, 1]]
     loop = u == v  # both endpoints on the boundary: a self-loop of the merged node
-    pt_ids, _, _ = _spanning_tree_edges(mesh.n_vertices + 1, u[~loop], v[~loop],
+    pt_ids, _, _ = bfs_spanning_forest(mesh.n_vertices + 1, u[~loop], v[~loop],
                                         np.flatnonzero(~loop))
     primal_tree = np.zeros(mesh.n_edges, dtype=bool)
     primal_tree[rest[pt_ids]] = True
@@ -306,23 +273,8 @@ def dual_generators(mesh) -> DualGenerators:
     if k == 0:
         return DualGenerators(sps.csr_matrix((nEi, 0)), np.zeros(0, np.int64), dual_tree,
                               primal_tree, roots)
-    # chains from the root to faces: D_T^T c = δ_f − δ_root on non-root faces (triangular)
-    D = dual_incidence(mesh)
-    DT = D[np.flatnonzero(dual_tree)]  # (nF − ncomp, nF)
-    keep = np.ones(nF, bool)
-    keep[roots] = False
-    S = DT[:, np.flatnonzero(keep)].T.tocsc()  # (nF − ncomp) × (nF − ncomp)
-    lu = sla.splu(S, permc_spec="COLAMD")
-    fl, fr = ef[gen_local, 0], ef[gen_local, 1]
-    rhs = np.zeros((nF, 2 * k))
-    rhs[fl, np.arange(k)] = 1.0
-    rhs[fr, k + np.arange(k)] = 1.0
-    c = lu.solve(np.ascontiguousarray(rhs[keep]))
-    c = np.rint(c)  # entries are exactly 0, ±1 (a tree path); remove round-off
-    chains = np.zeros((nEi, 2 * k))
-    chains[np.flatnonzero(dual_tree)] = c
-    Z = chains[:, :k] - chains[:, k:]
-    Z[gen_local, np.arange(k)] += 1.0
+    Z = tree_cycles(dual_incidence(mesh), np.flatnonzero(dual_tree), roots, gen_local,
+                    ef[gen_local, 0], ef[gen_local, 1])
     return DualGenerators(sps.csr_matrix(Z), ie[gen_local], dual_tree, primal_tree, roots)
 
 

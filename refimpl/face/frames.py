@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
+from ..linalg import diag_csr
+
 __all__ = [
     "FaceFieldError",
     "FieldShapeError",
@@ -179,22 +181,17 @@ def frame_basis(mesh) -> sps.csr_matrix:
     return sps.csr_matrix((data, cols, _block_rows(3 * nF, 2)), shape=(3 * nF, 2 * nF))
 
 
-def _diag(values: np.ndarray) -> sps.csr_matrix:
-    n = len(values)
-    return sps.csr_matrix((values, np.arange(n), np.arange(n + 1)), shape=(n, n))
-
-
 def face_mass(mesh) -> sps.csr_matrix:
     """The inner product of Eq. 7 as a matrix on the ``(3 nF,)`` layout:
     ``diag(|t_0|, |t_0|, |t_0|, |t_1|, …)``, area units."""
     _require_mesh(mesh)
-    return _diag(np.repeat(np.asarray(mesh.face_areas, dtype=np.float64), 3))
+    return diag_csr(np.repeat(np.asarray(mesh.face_areas, dtype=np.float64), 3))
 
 
 def frame_mass(mesh) -> sps.csr_matrix:
     """Eq. 7 on frame coordinates (``(2 nF,)`` layout): ``diag(|t|, |t|)`` per face, area units."""
     _require_mesh(mesh)
-    return _diag(np.repeat(np.asarray(mesh.face_areas, dtype=np.float64), 2))
+    return diag_csr(np.repeat(np.asarray(mesh.face_areas, dtype=np.float64), 2))
 
 
 def inner_product(mesh, u, v) -> float:

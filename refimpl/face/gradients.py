@@ -19,7 +19,8 @@ import numpy as np
 import scipy.sparse as sps
 
 from .._generated import cr, p1
-from .frames import _require_mesh
+from ..geometry import corner_positions
+from .frames import FieldShapeError, NonFiniteFieldError, _require_mesh
 
 __all__ = [
     "hat_gradients",
@@ -35,21 +36,17 @@ __all__ = [
 ]
 
 
-def _corners(mesh) -> np.ndarray:
-    return np.asarray(mesh.V, dtype=np.float64)[np.asarray(mesh.F)]
-
-
 def hat_gradients(mesh) -> np.ndarray:
     """``(nF, 3, 3)``: ``[f, k]`` = ``∇φ`` of corner ``k`` in face ``f`` (world vector, 1/length)."""
     _require_mesh(mesh)
-    return p1.p1_hat_gradients(_corners(mesh))
+    return p1.p1_hat_gradients(corner_positions(mesh))
 
 
 def cr_gradients(mesh) -> np.ndarray:
     """``(nF, 3, 3)``: ``[f, k]`` = ``∇ψ`` of local edge ``k`` (opposite corner k) in face ``f``,
     ``= −n × e_k / |t|`` (world vector, 1/length)."""
     _require_mesh(mesh)
-    return cr.cr_gradients(_corners(mesh))
+    return cr.cr_gradients(corner_positions(mesh))
 
 
 def _face_operator(columns: np.ndarray, local: np.ndarray, n_cols: int,
@@ -140,8 +137,6 @@ def averaging_operator(mesh) -> sps.csr_matrix:
 
 
 def _scalar(mesh, f, n: int, what: str) -> np.ndarray:
-    from .frames import FieldShapeError, NonFiniteFieldError
-
     arr = np.asarray(f, dtype=np.float64) if np.isrealobj(f) else None
     if arr is None or arr.shape != (n,):
         raise FieldShapeError(f"{what} must be a real array of shape ({n},), got "

@@ -44,7 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
-from ..linalg import spd_factor
+from ..linalg import pinned_factor
+from ..linalg import principal_submatrix as _principal_submatrix  # noqa: F401  (tests)
 from ..scalar import cotan_laplacian
 from .frames import BoundaryConditionError, _require_mesh, check_face_field, frame_basis
 from .gradients import cr_gradient_operator, gradient_operator, rotation_operator
@@ -72,32 +73,6 @@ def edge_components(mesh) -> np.ndarray:
     return np.asarray(mesh.face_components)[face]
 
 
-def _principal_submatrix(A: sps.spmatrix, keep: np.ndarray) -> sps.csc_matrix:
-    """``A[keep][:, keep]`` for a **symmetric** ``A``, as CSC, by one vectorized mask over the
-    stored entries.
-
-    ``A`` (n × n) sparse symmetric; ``keep`` (k,) sorted distinct indices into ``range(n)``.
-    The result is the principal k × k submatrix, rows and columns in the order of ``keep``
-    (same values, no arithmetic). The kept entries of the CSR arrays stay in row order and,
-    since the renumbering is monotone, in column order within each row, so the reduced CSR
-    arrays are built directly (no sort); read as CSC they are the transpose, which equals the
-    submatrix by symmetry. O(nnz), about 4x faster than SciPy's two successive fancy
-    indexings at 2M unknowns."""
-    A = sps.csr_matrix(A)
-    if not A.has_sorted_indices:
-        A = A.sorted_indices()
-    n, k = A.shape[0], len(keep)
-    itype = np.int32 if A.nnz < 2**31 - 1 else np.int64
-    new = np.full(n, -1, dtype=itype)
-    new[keep] = np.arange(k, dtype=itype)
-    rows = np.repeat(new, np.diff(A.indptr))
-    cols = new[A.indices]
-    ok = (rows >= 0) & (cols >= 0)
-    indptr = np.zeros(k + 1, dtype=itype)
-    np.cumsum(np.bincount(rows[ok], minlength=k), out=indptr[1:])
-    return sps.csc_matrix((A.data[ok], cols[ok], indptr), shape=(k, k))
-
-
 class _PinnedSPD:
     """Solve ``A x = b`` for a PSD ``A`` whose kernel is the constants of each component.
 
@@ -110,8 +85,6 @@ class _PinnedSPD:
 
     def __init__(self, A: sps.spmatrix, fixed: np.ndarray, components: np.ndarray,
                  weights: np.ndarray):
-        import time
-
         n = A.shape[0]
         comp = np.asarray(components)
         ncomp = int(comp.max()) + 1 if n else 0
@@ -128,15 +101,13 @@ class _PinnedSPD:
         self.ncomp = ncomp
         self.n = n
         self.pins = pins
-        t0 = time.perf_counter()
-        sub = _principal_submatrix(A, self.free)
-        self.extract_seconds = time.perf_counter() - t0
-        self.factor = spd_factor(sub) if len(self.free) else None
+        pf = pinned_factor(A, self.fixed)
+        self.extract_seconds = pf.extract_seconds
+        self.factor = pf.factor
+        self._pinned = pf
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        x = np.zeros(self.n)
-        if self.factor is not None:
-            x[self.free] = self.factor.solve(b[self.free])
+        x = self._pinned.solve(b)
         w = self.weights
         num = np.bincount(self.components, weights=w * x, minlength=self.ncomp)
         den = np.bincount(self.components, weights=w, minlength=self.ncomp)

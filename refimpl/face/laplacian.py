@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from .frames import BoundaryConditionError, _diag, frame_basis
+from ..linalg import diag_csr
+from .frames import BoundaryConditionError, frame_basis, to_frame
 from .hodge import BOUNDARY_CONDITIONS
 from .operators import curl_edge, divergence_vertex, edge_areas, vertex_areas
 
@@ -42,7 +43,7 @@ def de_rham_laplacian(mesh, boundary: str | None = None) -> sps.csr_matrix:
         we = np.where(np.asarray(mesh.is_boundary_edge), 0.0, we)
     elif has_b and boundary == "normal":
         wv = np.where(np.asarray(mesh.is_boundary_vertex), 0.0, wv)
-    L = (Dv.T @ _diag(wv) @ Dv + Ce.T @ _diag(we) @ Ce).tocsr()
+    L = (Dv.T @ diag_csr(wv) @ Dv + Ce.T @ diag_csr(we) @ Ce).tocsr()
     L = ((L + L.T) * 0.5).tocsr()
     L.sort_indices()
     return L
@@ -50,7 +51,5 @@ def de_rham_laplacian(mesh, boundary: str | None = None) -> sps.csr_matrix:
 
 def de_rham_energy(mesh, u, boundary: str | None = None) -> float:
     """Eq. 15 evaluated on a face field ``u`` ``(nF, 3)``: ``Σ div²/a_i + Σ curl²/a_ij``."""
-    from .frames import to_frame
-
     c = to_frame(mesh, u).reshape(-1)
     return float(c @ (de_rham_laplacian(mesh, boundary) @ c))

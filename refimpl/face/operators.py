@@ -27,8 +27,10 @@ import numpy as np
 import scipy.sparse as sps
 
 from .._generated import cr
-from .frames import _diag, _require_mesh
-from .gradients import _corners, _face_operator, cr_gradients, hat_gradients
+from ..linalg import diag_csr
+from .frames import _require_mesh
+from ..geometry import corner_positions
+from .gradients import _face_operator, cr_gradients, hat_gradients
 
 __all__ = [
     "divergence_edge",
@@ -111,21 +113,21 @@ def cr_laplacian(mesh) -> sps.csr_matrix:
     ``−igl.crouzeix_raviart_cotmatrix`` after mapping libigl's edge numbering; equals
     ``−divergence_edge @ cr_gradient_operator``; ``Aᵀ L_e A = L`` (Eq. 12)."""
     _require_mesh(mesh)
-    return _assemble_edges(mesh, cr.cr_stiffness(_corners(mesh)))
+    return _assemble_edges(mesh, cr.cr_stiffness(corner_positions(mesh)))
 
 
 def cr_mass_matrix(mesh) -> sps.csr_matrix:
     """Crouzeix–Raviart mass ``M_ab = ∫ ψ_a ψ_b dA``, ``(nE, nE)`` CSR, **diagonal**:
     one third of the areas of the faces incident to each edge (the lumped edge area ``a_ij`` of
     the Notations; kernel ``cr_mass``). Area units."""
-    return _diag(edge_areas(mesh))
+    return diag_csr(edge_areas(mesh))
 
 
 def edge_areas(mesh) -> np.ndarray:
     """``(nE,)`` lumped edge areas ``a_ij`` = one third of the incident face areas (Notations);
     the diagonal of the CR mass. Area units."""
     _require_mesh(mesh)
-    diag = cr.cr_mass(_corners(mesh))[:, [0, 1, 2], [0, 1, 2]]
+    diag = cr.cr_mass(corner_positions(mesh))[:, [0, 1, 2], [0, 1, 2]]
     return np.bincount(np.asarray(mesh.face_edges).reshape(-1), weights=diag.reshape(-1),
                        minlength=int(mesh.edges.shape[0]))
 
@@ -133,5 +135,4 @@ def edge_areas(mesh) -> np.ndarray:
 def vertex_areas(mesh) -> np.ndarray:
     """``(nV,)`` lumped vertex areas ``a_i`` = one third of the one-ring area (Notations)."""
     _require_mesh(mesh)
-    return np.bincount(np.asarray(mesh.F).reshape(-1), weights=np.repeat(mesh.face_areas / 3.0, 3),
-                       minlength=int(mesh.V.shape[0]))
+    return np.array(mesh.barycentric_areas)

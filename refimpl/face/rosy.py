@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
-from ..linalg import shift_invert_operator
+from ..linalg import diag_csr, shift_invert_operator, smallest_eigenpairs
 from .connection import (ConnectionError_, interior_edges,
                          levi_civita_connection, vertex_incidence, wrap_angle)
 from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field, from_complex, to_complex
@@ -344,16 +344,8 @@ def nfield_energy(mesh, n: int, *, weights="dec", adjustment=None) -> sps.csr_ma
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ValueError(f"n must be an int >= 0, got {n!r}")
     D = _twisted_difference(mesh, int(n), adjustment)
-    W = sps.csr_matrix((_weights(mesh, weights), np.arange(D.shape[0]), np.arange(D.shape[0] + 1)),
-                       shape=(D.shape[0], D.shape[0]))
+    W = diag_csr(_weights(mesh, weights))
     return (D.conj().T @ W @ D).tocsr()
-
-
-def _shift_invert(A, M, sigma):
-    """``(A − σM)⁻¹`` as a LinearOperator for shift-invert Lanczos: ``A − σM`` is Hermitian
-    positive definite for ``σ < 0``, factored once by :func:`refimpl.linalg.shift_invert_operator`
-    (sparse Cholesky; CHOLMOD when installed, else SuperLU in symmetric mode)."""
-    return shift_invert_operator(A, M, sigma)[0]
 
 
 def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: bool = False):
@@ -380,14 +372,12 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
         raise ValueError(f"k must be an int in [1, nF − 2], got {k!r}")
     A = nfield_energy(mesh, n, weights=weights)
     area = np.asarray(mesh.face_areas, dtype=np.float64)
-    M = sps.csr_matrix((area.astype(np.complex128), np.arange(nF), np.arange(nF + 1)), shape=(nF, nF))
+    M = diag_csr(area, np.complex128)
     sigma = -1.0 / float(area.sum())
     v0 = np.random.default_rng(0).standard_normal(nF).astype(np.complex128)
     kk = min(max(k + 2, 6), nF - 2)
-    lam, X = sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, tol=1e-12,
-                       OPinv=_shift_invert(A, M, sigma))
-    order = np.argsort(lam)[:k]
-    lam, X = lam[order], X[:, order]
+    lam, X = smallest_eigenpairs(A, M, sigma, kk, v0=v0, tol=1e-12)
+    lam, X = lam[:k], X[:, :k]
     if return_all:
         return X, lam
     w = X[:, 0]
@@ -421,19 +411,17 @@ def nfield_spectrum(mesh, n: int, k: int, *, weights="dec") -> np.ndarray:
     nF = mesh.n_faces
     A = nfield_energy(mesh, n, weights=weights).tocsc()
     area = np.asarray(mesh.face_areas, dtype=np.float64)
-    M = sps.csr_matrix((area.astype(np.complex128), np.arange(nF), np.arange(nF + 1)),
-                       shape=(nF, nF)).tocsc()
+    M = diag_csr(area, np.complex128).tocsc()
     kk = k + 4
     if kk >= nF - 1:
         raise ValueError(f"mesh too small ({nF} faces) for {k} eigenvalues")
     counts = []
     sigma = -1.0 / area.sum()
-    opinv = _shift_invert(A, M, sigma)
+    opinv = shift_invert_operator(A, M, sigma)[0]
     for attempt, f in enumerate((2, 3, 4)):
         v0 = np.random.default_rng(attempt).standard_normal(nF).astype(np.complex128)
-        lam = np.sort(sla.eigsh(A, k=kk, M=M, sigma=sigma, which="LM", v0=v0, OPinv=opinv,
-                                tol=1e-12, ncv=min(nF - 1, f * kk + 1),
-                                return_eigenvectors=False))
+        lam = smallest_eigenpairs(A, M, sigma, kk, v0=v0, opinv=opinv, tol=1e-12,
+                                  ncv=min(nF - 1, f * kk + 1), vectors=False)
         tau = 0.5 * (lam[k - 1] + lam[k])
         # the cut must fall in a gap; the floor 1/area keeps the test in units of 1/length²
         gap = lam[k] - lam[k - 1] > 1e-6 * max(abs(lam[k]), 1.0 / area.sum())

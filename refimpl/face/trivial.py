@@ -15,15 +15,16 @@ singularities:
 * every dual homology generator ``γ``: ``Zᵀ_γ (ρ + φ) = h_γ + 2π j_γ / n``, with the prescribed
   generator holonomy ``h_γ`` (default 0) and the integers ``j_γ`` chosen jointly so that the
   resulting ``‖φ‖`` below is smallest (a closest-lattice-point problem in the Schur complement
-  of the generator rows, :func:`_generator_turns`; rounding each ``Zᵀ_γ φ`` to its nearest
-  target separately would depend on the tree–cotree basis, hence on the vertex numbering);
+  of the generator rows, :func:`refimpl.cycles.least_norm_adjustment`; rounding each
+  ``Zᵀ_γ φ`` to its nearest target separately would depend on the tree–cotree basis, hence on
+  the vertex numbering);
 
 with the smallest ``‖φ‖`` — by default the plain ℓ2 norm ``Σ_e φ_e²`` of Crane et al. 2010,
 optionally the DEC norm ``Σ_e φ_e² / w_e`` (``w_e = |e|/|e*|``, :func:`.rosy.dual_edge_weights`),
 i.e. ``∫|φ/|e*||² dA``-like. The minimizer is ``φ = W⁻¹ Aᵀ (A W⁻¹ Aᵀ)⁻¹ b`` for the stacked
-constraint matrix ``A = [C_int; Zᵀ]``: one sparse Cholesky factorization of the SPD
-``A W⁻¹ Aᵀ`` (:func:`refimpl.linalg.spd_factor`; CHOLMOD when installed, else SuperLU in
-symmetric mode).
+constraint matrix ``A = [C_int; Zᵀ]``, computed as the least-norm solution of the vertex rows
+plus its Schur-complement correction for the generator rows (one sparse Cholesky
+factorization of the SPD ``C_int W⁻¹ C_intᵀ``, :func:`refimpl.linalg.spd_factor`).
 
 Solvability: on a closed mesh (per closed connected component) the vertex rows sum to zero,
 so ``Σ_v (2πk_v − κ_v) = 0``, i.e. ``Σ_v k_v = χ`` (Poincaré–Hopf; :class:`IndexSumError`
@@ -42,65 +43,18 @@ returned :class:`TrivialConnection` records ``max |nφ|``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 
-from ..linalg import spd_factor
-from .connection import (dual_generators, dual_incidence, levi_civita_connection,
-                         vertex_incidence)
-from .frames import FaceFieldError, from_complex
+from ..cycles import (IndexSumError, SingularityError, TrivialConnection,
+                      UnrepresentableSingularityError, least_norm_adjustment, tree_transport)
+from .connection import dual_generators, dual_incidence, levi_civita_connection, vertex_incidence
+from .frames import from_complex
 from .rosy import check_symmetry, dual_edge_weights
 
-__all__ = ["SingularityError", "IndexSumError", "UnrepresentableSingularityError", "TrivialConnection", "trivial_connection",
-           "trivial_connection_solve"]
-
-
-class SingularityError(FaceFieldError):
-    """Bad singularity specification: unknown vertex, boundary vertex, index not in (1/n)ℤ."""
-
-
-class IndexSumError(SingularityError):
-    """The prescribed indices do not sum to the Euler characteristic of a closed mesh (or of a
-    closed connected component: ``total`` and ``chi`` are then that component's)."""
-
-    def __init__(self, message, total, chi):
-        self.total, self.chi = total, chi
-        super().__init__(message)
-
-
-class UnrepresentableSingularityError(SingularityError):
-    """The minimal adjustment turns the field by ``|nφ_e| ≥ π`` across some dual edge: a face
-    field cannot show that index there (the deviation angle is only known modulo 2π), e.g.
-    index 3/4 of a cross field at a valence-5 vertex needs a turn of 6π in the power
-    representation over 5 dual edges. ``edges`` holds the offending dual edges."""
-
-    def __init__(self, message, edges):
-        self.edges = np.asarray(edges, dtype=np.int64)
-        super().__init__(message)
-
-
-@dataclass(frozen=True)
-class TrivialConnection:
-    """Result of :func:`trivial_connection_solve`.
-
-    adjustment : (nEi,) radians per dual edge (interior edges, canonical order).
-    angles : (nF,) radians, argument of the transported representative in each face frame.
-    field : (nF, 3) unit world vectors (representative vector of the n-direction field).
-    generator_holonomy : (k,) radians, ``Zᵀ(ρ + φ)`` after adjustment.
-    max_n_phi : ``max |n φ_e|`` (indices are exact if < π).
-    norm : "l2" or "dec".
-    """
-
-    adjustment: np.ndarray
-    angles: np.ndarray
-    field: np.ndarray
-    generator_holonomy: np.ndarray
-    max_n_phi: float
-    norm: str
+__all__ = ["SingularityError", "IndexSumError", "UnrepresentableSingularityError",
+           "TrivialConnection", "trivial_connection", "trivial_connection_solve"]
 
 
 def _parse(mesh, singularities, n):
@@ -141,30 +95,9 @@ def _parse(mesh, singularities, n):
         total = Fraction(int(sums[c]), n)
         where = "a closed mesh" if len(closed) == 1 else f"closed component {c} (of {len(closed)})"
         raise IndexSumError(f"the indices sum to {total}, but {where} needs Σ index = χ = "
-                            f"{int(chi[c])} (Poincaré–Hopf)", total, int(chi[c]))
+                            f"{int(chi[c])} (Poincaré–Hopf)", total, int(chi[c]),
+                            component=None if len(closed) == 1 else c)
     return kn
-
-
-def _generator_turns(Cv, b_v, Z, Wi, base, n):
-    """The integers ``j`` (k,) of the generator targets ``Zᵀφ = base + 2πj/n`` that give the
-    adjustment of least norm ``φᵀ W φ`` (``Wi = W⁻¹``) among all admissible targets.
-
-    With ``φ₀`` the least-norm solution of the vertex rows ``Cv φ = b_v`` alone, ``t₀ = Zᵀφ₀``
-    and the Schur complement ``Σ = Zᵀ(W⁻¹ − W⁻¹Cvᵀ(Cv W⁻¹ Cvᵀ)⁻¹Cv W⁻¹)Z`` (k × k, SPD), the
-    norm is ``‖φ₀‖² + δᵀΣ⁻¹δ`` with ``δ = base + 2πj/n − t₀``; the lattice point is found as in
-    :func:`refimpl.vertex.design.trivial_connection` (Crane et al. 2010 leave ``j`` free).
-    Rounding each generator's target separately (nearest to 0) would depend on the
-    tree–cotree basis, i.e. on the vertex numbering, and need not give the least norm."""
-    from ..vertex.design import _closest_lattice
-
-    fac = spd_factor((Cv @ Wi @ Cv.T).tocsc())
-    phi0 = Wi @ (Cv.T @ fac.solve(b_v))
-    Zd = Z.toarray()
-    WZ = Wi @ Zd
-    CWZ = Cv @ WZ
-    Sigma = Zd.T @ WZ - CWZ.T @ fac.solve(CWZ)
-    # in units of the lattice step 2π/n: 2πj + n(base − t₀)
-    return _closest_lattice(n * (Z.T @ phi0), n * base, np.linalg.inv(Sigma))
 
 
 def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator_holonomy=None,
@@ -207,38 +140,29 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     h = np.zeros(ng) if generator_holonomy is None else np.asarray(generator_holonomy, float)
     if h.shape != (ng,):
         raise ValueError(f"generator_holonomy must have shape ({ng},), got {h.shape}")
-    per = 2 * np.pi / n
-    winv = dual_edge_weights(mesh) if norm == "dec" else np.ones(C.shape[1])
-    Wi = sps.csr_matrix((winv, np.arange(len(winv)), np.arange(len(winv) + 1)),
-                        shape=(len(winv), len(winv)))
-    if ng:
-        base = h - Z.T @ rho  # required Zᵀφ up to multiples of 2π/n
-        b_g = base + per * _generator_turns(C[rows], b_v, Z, Wi, base, n)
-    else:
-        b_g = np.zeros(0)
-    A = sps.vstack([C[rows], Z.T.tocsr()], format="csr")
-    b = np.concatenate([b_v, b_g])
-    S = (A @ Wi @ A.T).tocsc()  # SPD: the rows of A are independent (one vertex row dropped)
-    phi = Wi @ (A.T @ spd_factor(S).solve(b))
+    winv = dual_edge_weights(mesh) if norm == "dec" else None
+    base = h - Z.T @ rho if ng else np.zeros(0)  # required Zᵀφ up to multiples of 2π/n
+    phi, phi0, j = least_norm_adjustment(C[rows], b_v, Z.toarray() if ng else None, base,
+                                         2 * np.pi / n, winv)
     # transport along the dual spanning tree: D_T a = (ρ + φ)_T with a_root = 0
-    D = dual_incidence(mesh)
-    tree = np.flatnonzero(gens.dual_tree)
-    keep = np.ones(mesh.n_faces, bool)
-    keep[gens.roots] = False
-    T = D[tree][:, np.flatnonzero(keep)].tocsc()
-    ang = np.zeros(mesh.n_faces)
-    # T is a permuted triangular matrix, not symmetric: LU, where it costs no fill
-    ang[keep] = sla.splu(T, permc_spec="COLAMD").solve((rho + phi)[tree])
+    ang = tree_transport(dual_incidence(mesh), np.flatnonzero(gens.dual_tree), gens.roots,
+                         rho + phi)
     field = from_complex(mesh, np.exp(1j * ang))
+    max_abs = float(np.abs(n * phi).max(initial=0.0))
     bad = np.flatnonzero(np.abs(n * phi) >= np.pi * (1 - 1e-9))
     if len(bad) and check:
         raise UnrepresentableSingularityError(
             f"the minimal adjustment turns the {n}-field by |nφ| ≥ π on {len(bad)} dual edges "
-            f"(max {np.abs(n * phi).max():.3f} rad, e.g. dual edge {bad[0]}): the prescribed "
+            f"(max {max_abs:.3f} rad, e.g. dual edge {bad[0]}): the prescribed "
             "indices are not representable on this mesh (refine it, or spread the index over "
             "several vertices); pass check=False to get the connection anyway", bad)
-    return TrivialConnection(phi, ang, field, Z.T @ (rho + phi) if ng else np.zeros(0),
-                             float(np.abs(n * phi).max(initial=0.0)), norm)
+    w = np.ones(len(phi)) if winv is None else 1.0 / winv
+    gh = Z.T @ (rho + phi) if ng else np.zeros(0)
+    return TrivialConnection(
+        adjustment=phi, generators=gens, winding=j.astype(np.int64),
+        holonomy=gh - (2 * np.pi / n) * j, norm_sq=float(phi @ (w * phi)),
+        free_norm_sq=float(phi0 @ (w * phi0)), max_abs=max_abs, angles=ang, field=field,
+        norm=norm, generator_holonomy=gh)
 
 
 def trivial_connection(mesh, singularities: dict, n: int = 1, **kw):

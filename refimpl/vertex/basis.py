@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._generated import p1 as _p1
+from ..topology import NEXT, PREV
 from .connection import (_cached, corner_edge_angles, face_curvature, half_edge_transport,
                          rescale_factors)
 
@@ -35,8 +36,6 @@ __all__ = [
     "quadrature_points",
 ]
 
-_N1 = np.array([1, 2, 0])
-_N2 = np.array([2, 0, 1])
 
 
 def _check(mesh, field, n, faces, bary):
@@ -69,9 +68,9 @@ def _transitions_1(mesh):
     common per-face constant is the one that best maps each corner's direction of its next
     edge (polar angle θ_{c→c+1} in the vertex frame) onto that edge's direction ψ_c in the face
     frame: ``a = a⁰ + mean_c wrap(ψ_c − θ_{c→c+1} − a⁰_c)``, with ``a⁰`` anchored at corner 0.
-    Anchoring at one corner instead (``a_0 = −θ_{0→1}`` exactly) makes the interpolated field
-    turn with the choice of ``F[f, 0]`` on curved faces (measured before this choice: up to
-    0.051 rad on a jittered icosphere(2), 0.99 on decimated-knight; tests/test_relabeling.py)."""
+    Anchoring at one corner instead (``a_0 = −θ_{0→1}`` exactly) would make the interpolated
+    field turn with the choice of ``F[f, 0]`` on curved faces (tests/test_relabeling.py checks
+    that it does not)."""
     def build():
         tn, _ = corner_edge_angles(mesh)
         rho = half_edge_transport(mesh)
@@ -93,7 +92,7 @@ def _basis_phases(mesh, n, faces, bary, frame_rotation):
     """(m, 3) complex: exp(i a_c + i g_c) at the points, g_c = (nK/3)(φ_{c+1} − φ_{c+2})."""
     a = face_transitions(mesh, n, frame_rotation)[faces]
     Om = n * face_curvature(mesh)[faces]
-    g = (Om / 3)[:, None] * (bary[:, _N1] - bary[:, _N2])
+    g = (Om / 3)[:, None] * (bary[:, NEXT] - bary[:, PREV])
     return np.exp(1j * (a + g)), Om
 
 
@@ -140,7 +139,7 @@ def covariant_derivative_rows(mesh, n: int, faces, bary, frame_rotation=None) ->
     out = np.empty((len(faces), 2, 3), dtype=np.complex128)
     for col, e in enumerate((e1, e2)):
         d = np.einsum("mci,mi->mc", grads, e)  # dφ_c(e)
-        whit = bary[:, _N1] * d[:, _N2] - bary[:, _N2] * d[:, _N1]  # φ_{c+1,c+2}(e)
+        whit = bary[:, NEXT] * d[:, PREV] - bary[:, PREV] * d[:, NEXT]  # φ_{c+1,c+2}(e)
         out[:, col, :] = ph * (d - 1j * Om[:, None] * bary * whit)
     return out
 
@@ -272,9 +271,9 @@ def _edge_frame_values(mesh, field, n, f, bary, e):
     # the face's half-edge along e starts at corner c with F[f, c+1] = the other end
     ci = np.argmax(F[f] == E[:, 0][:, None], axis=1)
     cj = np.argmax(F[f] == E[:, 1][:, None], axis=1)
-    forward = _N1[ci] == cj  # face walks edges[e,0] -> edges[e,1]
+    forward = NEXT[ci] == cj  # face walks edges[e,0] -> edges[e,1]
     c = np.where(forward, ci, cj)
-    head = _N1[c]
+    head = NEXT[c]
     m = np.arange(len(f))
     phase = -n * tn[f, c] - a[f, c] - (n * K[f] / 3) * bary[m, head]
     ze = np.exp(1j * phase) * z
@@ -346,7 +345,7 @@ def zhang_evaluate(mesh, field, faces, bary) -> np.ndarray:
     for c in range(3):
         d = p - P[:, c]
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        en = P[:, _N1[c]] - P[:, c]
+        en = P[:, NEXT[c]] - P[:, c]
         en /= np.linalg.norm(en, axis=1, keepdims=True)
         beta = np.arctan2(np.einsum("mi,mi->m", np.cross(en, d), nf), np.einsum("mi,mi->m", en, d))
         alpha = tn[faces, c] + r[F[faces, c]] * beta
@@ -371,8 +370,8 @@ def corner_limit_spread(mesh, field, *, eps: float = 1e-9, method: str = "zhang"
         b1 = np.zeros((nF, 3))
         b2 = np.zeros((nF, 3))
         b1[:, c] = b2[:, c] = 1 - eps
-        b1[:, _N1[c]] = eps
-        b2[:, _N2[c]] = eps
+        b1[:, NEXT[c]] = eps
+        b2[:, PREV[c]] = eps
         if method == "zhang":
             w1, w2 = zhang_evaluate(mesh, u, faces, b1), zhang_evaluate(mesh, u, faces, b2)
         elif method == "psi":

@@ -39,6 +39,9 @@ import weakref
 
 import numpy as np
 
+from ..geometry import wrap_angle
+from ..topology import NEXT, PREV
+
 __all__ = [
     "rescale_factors",
     "corner_edge_angles",
@@ -48,8 +51,6 @@ __all__ = [
     "wrap_angle",
 ]
 
-_NEXT = np.array([1, 2, 0])
-_PREV = np.array([2, 0, 1])
 
 
 # TriMesh is immutable, so per-mesh derived arrays can be cached; entries die with the mesh.
@@ -92,12 +93,6 @@ def segment_exclusive_cumsum(values: np.ndarray, seg_first: np.ndarray) -> np.nd
         ks = order[bounds[l - 1]:bounds[l]]
         out[ks] = out[ks - 1] + values[ks - 1]
     return out
-
-
-def wrap_angle(x):
-    """Map angles (radians) to ``(−π, π]``, elementwise."""
-    x = np.asarray(x, dtype=np.float64)
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def rescale_factors(mesh) -> np.ndarray:
@@ -151,7 +146,7 @@ def half_edge_transport(mesh) -> np.ndarray:
     :func:`edge_transport` of that edge (sign-adjusted) up to a multiple of 2π."""
     def compute():
         tn, tp = corner_edge_angles(mesh)
-        return tp[:, _NEXT] + np.pi - tn
+        return tp[:, NEXT] + np.pi - tn
 
     return _cached(mesh, "half_edge_transport", compute)
 
@@ -167,7 +162,7 @@ def edge_transport(mesh) -> np.ndarray:
 def _edge_transport(mesh):
     rho = half_edge_transport(mesh)
     # half-edge c -> c+1 is local edge k = c+2 (opposite corner c+2)
-    k = _PREV  # for c = 0, 1, 2 the local edge is 2, 0, 1
+    k = PREV  # for c = 0, 1, 2 the local edge is 2, 0, 1
     fe = np.asarray(mesh.face_edges)[:, k]
     sg = np.asarray(mesh.face_edge_signs)[:, k]
     out = np.empty(mesh.n_edges)

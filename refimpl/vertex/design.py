@@ -80,20 +80,26 @@ strokes fix the phase, and requested orientations are not enforced (measure them
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
+from scipy.sparse.csgraph import dijkstra
 
 from .. import linalg
-from ..face.connection import _spanning_tree_edges
-from .connection import edge_transport, face_curvature, wrap_angle
-from .frames import world_to_vertex
-from .operators import _assemble, _check_n, _corners, connection_laplacian, mass_matrix
 from .._generated import vertex_integrals as _vi
+from ..cycles import (IndexSumError, TrivialConnection, UnrepresentableSingularityError,
+                      bfs_spanning_forest, edge_vertex_incidence, face_edge_incidence,
+                      least_norm_adjustment, tree_cycles, tree_transport)
+from ..cycles import SingularityError as SingularitySpecError
+from ..cycles import closest_lattice as _closest_lattice  # noqa: F401  (the tests' name)
+from ..geometry import corner_positions, wrap_angle
+from .basis import derivative_parts
+from .connection import edge_transport, face_curvature
+from .frames import world_to_vertex
+from .operators import (_assemble, _check_n, connection_laplacian, mass_matrix,
+                        smoothest_field_operators)
 
 __all__ = ["design", "vertex_path", "connection_adjustment", "trivial_connection", "TrivialConnection",
            "homology_generators", "HomologyGenerators", "parallel_field",
@@ -102,52 +108,9 @@ __all__ = ["design", "vertex_path", "connection_adjustment", "trivial_connection
            "UnrepresentableSingularityError"]
 
 
-class DesignError(ValueError):
-    """Base class of the design errors (a ``ValueError``)."""
-
-
-class SingularitySpecError(DesignError):
-    """Bad ``singularities`` entry; ``faces`` lists the offending faces."""
-
-    def __init__(self, message, faces=()):
-        self.faces = np.asarray(list(faces), dtype=np.int64)
-        super().__init__(message)
-
-
-class IndexSumError(SingularitySpecError):
-    """Indices on a closed component do not sum to its Euler characteristic (Poincaré–Hopf)."""
-
-    def __init__(self, message, component, total, chi, faces=()):
-        self.component, self.total, self.chi = component, total, chi
-        super().__init__(message, faces)
-
-
-class UnrepresentableSingularityError(DesignError):
-    """The adjustment reaches ``|ξ_e| ≥ π`` on ``edges``: the measured index would differ from
-    the prescribed one (singularities too close together for the mesh resolution, or an
-    orientation request that needs too strong a twist)."""
-
-    def __init__(self, message, edges):
-        self.edges = np.asarray(edges, dtype=np.int64)
-        super().__init__(message)
-
-
-def _d1(mesh) -> sps.csr_matrix:
-    """(nF, nE) signed face–edge incidence (+1 where the CCW face boundary runs i → j)."""
-    F = np.asarray(mesh.F)
-    nF = len(F)
-    rows = np.repeat(np.arange(nF), 3)
-    return sps.csr_matrix((np.asarray(mesh.face_edge_signs).ravel().astype(np.float64),
-                           (rows, np.asarray(mesh.face_edges).ravel())), shape=(nF, mesh.n_edges))
-
-
-def _d0(mesh) -> sps.csr_matrix:
-    """(nE, nV) incidence: −1 at i, +1 at j for the canonical edge i → j."""
-    E = np.asarray(mesh.edges)
-    nE = len(E)
-    return sps.csr_matrix((np.r_[-np.ones(nE), np.ones(nE)],
-                           (np.r_[np.arange(nE), np.arange(nE)], np.r_[E[:, 0], E[:, 1]])),
-                          shape=(nE, mesh.n_vertices))
+#: The base of the design errors: one class with :class:`SingularitySpecError`, the
+#: trivial-connection errors of :mod:`refimpl.cycles` (a ``ValueError``).
+DesignError = SingularitySpecError
 
 
 def _parse(mesh, n, singularities):
@@ -222,83 +185,22 @@ def homology_generators(mesh) -> HomologyGenerators:
     """
     E = np.asarray(mesh.edges)
     nV, nE, nF = mesh.n_vertices, mesh.n_edges, mesh.n_faces
-    tree_ids, roots, _ = _spanning_tree_edges(nV, E[:, 0], E[:, 1], np.arange(nE))
+    tree_ids, roots, _ = bfs_spanning_forest(nV, E[:, 0], E[:, 1], np.arange(nE))
     tree = np.zeros(nE, bool)
     tree[tree_ids] = True
     ef = np.asarray(mesh.edge_faces)
     fa = np.where(ef[:, 0] >= 0, ef[:, 0], nF)
     fb = np.where(ef[:, 1] >= 0, ef[:, 1], nF)
     rest = np.flatnonzero(~tree & (fa != fb))
-    co_ids, _, _ = _spanning_tree_edges(nF + 1, fa[rest], fb[rest], rest)
+    co_ids, _, _ = bfs_spanning_forest(nF + 1, fa[rest], fb[rest], rest)
     cotree = np.zeros(nE, bool)
     cotree[co_ids] = True
     gens = np.flatnonzero(~tree & ~cotree)
     k = len(gens)
     if k == 0:
         return HomologyGenerators(sps.csr_matrix((nE, 0)), gens, tree, cotree, roots)
-    D = _d0(mesh)
-    keep = np.ones(nV, bool)
-    keep[roots] = False
-    tids = np.flatnonzero(tree)
-    S = D[tids][:, np.flatnonzero(keep)].T.tocsc()  # square: nV − #components
-    lu = sla.splu(S, permc_spec="COLAMD")
-    a, b = E[gens, 0], E[gens, 1]
-    rhs = np.zeros((nV, 2 * k))
-    rhs[a, np.arange(k)] = 1.0
-    rhs[b, k + np.arange(k)] = 1.0
-    c = np.rint(lu.solve(np.ascontiguousarray(rhs[keep])))  # tree paths: exactly 0, ±1
-    Z = np.zeros((nE, k))
-    Z[tids] = c[:, :k] - c[:, k:]  # root→a minus root→b = the tree path b → a
-    Z[gens, np.arange(k)] += 1.0  # then a → b along the generator edge
+    Z = tree_cycles(edge_vertex_incidence(mesh), np.flatnonzero(tree), roots, gens, E[gens, 0], E[gens, 1])
     return HomologyGenerators(sps.csr_matrix(Z), gens, tree, cotree, roots)
-
-
-@dataclass(frozen=True)
-class TrivialConnection:
-    """Result of :func:`trivial_connection` (module docstring).
-
-    xi : (nE,) radians, the adjustment of ``n ρ`` (canonical edge orientation).
-    generators : the :class:`HomologyGenerators` used (``k`` loops).
-    winding : (k,) int, the chosen ``j_γ`` (target holonomy ``2π j_γ`` of ``n ρ + ξ``).
-    holonomy : (k,) radians, ``Zᵀ(n ρ + ξ) − 2π j`` after adjustment (0 up to round-off);
-        with ``generators=False`` the uncontrolled handle holonomy, wrapped to (−π, π].
-    norm_sq : ``‖ξ‖²``; ``free_norm_sq``: ``‖ξ₀‖²`` of the face rows alone (a lower bound).
-    max_abs : ``max_e |ξ_e|`` (indices exact if < π).
-    """
-
-    xi: np.ndarray
-    generators: HomologyGenerators
-    winding: np.ndarray
-    holonomy: np.ndarray
-    norm_sq: float
-    free_norm_sq: float
-    max_abs: float
-
-
-def _closest_lattice(t0, base, Sinv):
-    """Integer j minimizing (2πj + base − t0)ᵀ Σ⁻¹ (2πj + base − t0) (see module docstring)."""
-    k = len(t0)
-    j0 = np.rint((t0 - base) / (2 * np.pi))
-
-    def cost(J):
-        d = 2 * np.pi * J + base - t0
-        return np.einsum("...i,ij,...j->...", d, Sinv, d)
-
-    if k <= 8:
-        cand = j0 + np.array(list(itertools.product((-1, 0, 1), repeat=k)), dtype=float)
-        return cand[int(np.argmin(cost(cand)))]
-    j, best = j0.copy(), cost(j0)
-    improved = True
-    while improved:  # loop over generators (k of them), not over mesh elements
-        improved = False
-        for i in range(k):
-            for s in (-1.0, 1.0):
-                J = j.copy()
-                J[i] += s
-                c = cost(J)
-                if c < best - 1e-12 * max(1.0, best):
-                    j, best, improved = J, c, True
-    return j
 
 
 def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
@@ -323,7 +225,7 @@ def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
         raise ValueError("design needs n >= 1")
     idx, fr, _ = _parse(mesh, n, singularities)
     b = 2 * np.pi * n * idx - n * face_curvature(mesh)
-    d1 = _d1(mesh)
+    d1 = face_edge_incidence(mesh)
     comp = np.asarray(mesh.face_components)
     closed = np.ones(comp.max() + 1, dtype=bool)
     bfaces = np.asarray(mesh.edge_faces)[np.asarray(mesh.is_boundary_edge)].ravel()
@@ -336,32 +238,24 @@ def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
             chi = int(np.rint(face_curvature(mesh)[faces_c].sum() / (2 * np.pi)))
             tot = sum((q for f, q in fr.items() if comp[f] == c), Fraction(0))
             raise IndexSumError(f"singularity indices on closed component {c} sum to {tot}, "
-                                f"but Poincaré–Hopf requires χ = {chi}", int(c), tot, chi,
-                                [f for f in fr if comp[f] == c])
+                                f"but Poincaré–Hopf requires χ = {chi}", tot, chi,
+                                component=int(c), faces=[f for f in fr if comp[f] == c])
         pins.append(faces_c[0])
     rows = np.setdiff1d(np.arange(mesh.n_faces), pins)
     D = d1[rows]
-    fac = linalg.spd_factor((D @ D.T).tocsc())
-    xi0 = D.T @ fac(b[rows])
-    free_sq = float(xi0 @ xi0)
     gens = homology_generators(mesh)
     Z = gens.cycles
     k = Z.shape[1]
     hol_rho = n * (Z.T @ edge_transport(mesh)) if k else np.zeros(0)
-    if k == 0 or not generators:
+    use = k > 0 and generators
+    xi, xi0, j = least_norm_adjustment(D, b[rows], Z.toarray() if use else None, -hol_rho,
+                                       2 * np.pi)
+    free_sq = float(xi0 @ xi0)
+    if not use:
         hol = wrap_angle(hol_rho + Z.T @ xi0) if k else np.zeros(0)
         return TrivialConnection(xi0, gens, np.zeros(k, np.int64), hol, free_sq, free_sq,
                                  float(np.abs(xi0).max(initial=0.0)))
     Zd = Z.toarray()
-    B = D @ Zd  # (rows, k)
-    Y = fac(B)
-    Sigma = Zd.T @ Zd - B.T @ Y  # Zᵀ (I − P) Z, SPD (k × k)
-    Sinv = np.linalg.inv(Sigma)
-    t0 = Zd.T @ xi0
-    j = _closest_lattice(t0, -hol_rho, Sinv)
-    delta = 2 * np.pi * j - hol_rho - t0
-    W = Zd - D.T @ Y  # (I − P) Z
-    xi = xi0 + W @ (Sinv @ delta)
     return TrivialConnection(xi, gens, j.astype(np.int64), hol_rho + Zd.T @ xi - 2 * np.pi * j,
                              float(xi @ xi), free_sq, float(np.abs(xi).max(initial=0.0)))
 
@@ -382,14 +276,9 @@ def parallel_field(mesh, phase) -> np.ndarray:
     phase = np.asarray(phase, dtype=np.float64)
     if phase.shape != (mesh.n_edges,):
         raise ValueError(f"phase must have shape ({mesh.n_edges},), got {phase.shape}")
-    tree_ids, roots, _ = _spanning_tree_edges(mesh.n_vertices, E[:, 0], E[:, 1],
-                                              np.arange(mesh.n_edges))
-    keep = np.ones(mesh.n_vertices, bool)
-    keep[roots] = False
-    T = _d0(mesh)[tree_ids][:, np.flatnonzero(keep)].tocsc()
-    ang = np.zeros(mesh.n_vertices)
-    ang[keep] = sla.splu(T, permc_spec="COLAMD").solve(phase[tree_ids])
-    return np.exp(1j * ang)
+    tree_ids, roots, _ = bfs_spanning_forest(mesh.n_vertices, E[:, 0], E[:, 1],
+                                             np.arange(mesh.n_edges))
+    return np.exp(1j * tree_transport(edge_vertex_incidence(mesh), tree_ids, roots, phase))
 
 
 def singularity_orientation(mesh, field, n: int, faces, indices) -> np.ndarray:
@@ -405,8 +294,6 @@ def singularity_orientation(mesh, field, n: int, faces, indices) -> np.ndarray:
     ``mesh.face_frames``. Raises :class:`SingularitySpecError` for other indices or for index +1
     at n = 1.
     """
-    from .basis import derivative_parts
-
     n = _check_n(n)
     faces = np.atleast_1d(np.asarray(faces, dtype=np.int64))
     q = [Fraction(x).limit_denominator(10**6) if isinstance(x, float) else Fraction(x)
@@ -428,8 +315,6 @@ def vertex_path(mesh, start: int, end: int) -> np.ndarray:
     """Vertices of a shortest path along mesh edges (Euclidean edge lengths) from ``start`` to
     ``end``, both included: consecutive vertices share an edge. The primal twin of
     :func:`refimpl.edge.face_path`, and a convenient way to draw a stroke for :func:`design`."""
-    from scipy.sparse.csgraph import dijkstra
-
     E = np.asarray(mesh.edges)
     L = np.asarray(mesh.edge_lengths)
     G = sps.csr_matrix((np.concatenate([L, L]), (np.concatenate([E[:, 0], E[:, 1]]),
@@ -488,7 +373,7 @@ def stroke_alignment_error(mesh, field, n: int, strokes) -> np.ndarray:
 
 
 def _adjusted_operators(mesh, n, xi):
-    P = _corners(mesh)
+    P = corner_positions(mesh)
     zero = np.zeros(mesh.n_faces)
     phase = n * edge_transport(mesh) + xi
     A = _assemble(mesh, n, _vi.vertex_stiffness_series(P, zero), edge_phase=phase)
@@ -498,8 +383,6 @@ def _adjusted_operators(mesh, n, xi):
 
 def _orientation_gauge(mesh, n, u, orient, fr):
     """Vertex function α of the module docstring (zero where no orientation is requested)."""
-    from scipy.sparse.csgraph import dijkstra
-
     F = np.asarray(mesh.F)
     V = np.asarray(mesh.V)
     faces = np.array(sorted(orient), dtype=np.int64)
@@ -535,7 +418,7 @@ def _orientation_gauge(mesh, n, u, orient, fr):
     active = np.isin(comp_v, np.unique(comp_v[fixed]))
     free = active & ~fixed
     alpha[~active] = 0.0
-    D = _d0(mesh)
+    D = edge_vertex_incidence(mesh)
     L = (D.T @ D).tocsr()
     if free.any():
         rhs = -(L[free][:, fixed] @ alpha[fixed])
@@ -596,7 +479,7 @@ def design(mesh, n: int = 1, strokes=(), singularities=None, *, stroke_weight: f
         u = parallel_field(mesh, phase)
         if orient:
             alpha = _orientation_gauge(mesh, n, u, orient, fr)
-            xi = xi + _d0(mesh) @ alpha
+            xi = xi + edge_vertex_incidence(mesh) @ alpha
             u = u * np.exp(1j * alpha)
         bad = np.flatnonzero(np.abs(xi) >= np.pi)
         if len(bad):
@@ -627,14 +510,3 @@ def design(mesh, n: int = 1, strokes=(), singularities=None, *, stroke_weight: f
     if not len(v) and not orient:  # the phase is free: fix it (u[0] real), then rotate
         u = u * np.exp(1j * (n * rotation - np.angle(u[0])))
     return u
-
-
-def smoothest_field_operators(A, M, area: float, k: int = 1):
-    """Smallest ``k`` eigenpairs of ``A u = λ M u`` (Hermitian PSD ``A``, HPD ``M``) by
-    shift-invert Lanczos about ``σ = −1/area``: ``A − σM`` is factored once (CHOLMOD when
-    available, :func:`refimpl.linalg.shift_invert_operator`) and every Lanczos iteration is a
-    pair of triangular solves. Returns ``(X (nV, k) or (nV,) for k = 1, λ (k,) ascending)``."""
-    from .operators import _smallest_pairs
-
-    X, lam = _smallest_pairs(A, M, -1.0 / area, k)
-    return (X[:, 0] if k == 1 else X), lam

@@ -37,12 +37,12 @@ from fractions import Fraction
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 
 from .. import linalg
 from .basis import covariant_derivative_rows
 from .design import SingularitySpecError, _parse, stroke_targets
-from .operators import _check_n, connection_laplacian, mass_matrix
+from .connection import half_edge_transport
+from .operators import _check_n, connection_laplacian, element_integrals, mass_matrix
 
 __all__ = ["eigen_design", "face_derivative_rows"]
 
@@ -66,9 +66,6 @@ def _local_elements(mesh, n, faces, plus) -> np.ndarray:
     """(m, 3, 3) Hermitian: ``∫_s conj(∂Ψ_a) ∂Ψ_b`` (``plus``) or the ∂̄ version, in the vertex
     frames of the corners of each face ``s`` (generated kernels of chapter 03, kinds "dz" and
     "dzbar"; vertex-frame entry of half-edge i → j is ``exp(−i n ρ_ij) Y[s, 1, k]``)."""
-    from .connection import half_edge_transport
-    from .operators import element_integrals
-
     Y = np.where(plus[:, None, None], element_integrals(mesh, n, "dz")[faces],
                  element_integrals(mesh, n, "dzbar")[faces])
     rho = half_edge_transport(mesh)[faces]
@@ -186,9 +183,9 @@ def eigen_design(mesh, n: int = 1, strokes=(), singularities=None, *,
         Br = Br + sps.csr_matrix((np.concatenate(vals_b), (np.concatenate(rows_b),
                                                             np.concatenate(cols_b))), shape=(N2, N2))
     sigma = -1.0 / area
-    op, fac = linalg.shift_invert_operator(Ar, Br, sigma)
     x0 = np.random.default_rng(0).standard_normal(N2)
-    lam, X = sla.eigsh(Ar.tocsc(), k=1, M=Br.tocsc(), sigma=sigma, which="LM", v0=x0, OPinv=op)
+    solve = {}
+    lam, X = linalg.smallest_eigenpairs(Ar, Br, sigma, 1, v0=x0, info=solve)
     x = X[:, 0]
     u = x[:nV] + 1j * x[nV:]
     u = u * np.sqrt(area / np.real(u.conj() @ (M @ u)))
@@ -204,5 +201,5 @@ def eigen_design(mesh, n: int = 1, strokes=(), singularities=None, *,
         if score < 0:
             u = -u
     if info is not None:
-        info.update(**{"lambda": float(lam[0]), "backend": fac.backend})
+        info.update(**{"lambda": float(lam[0]), "backend": solve["backend"]})
     return u

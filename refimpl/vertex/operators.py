@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 
 from .. import linalg
 from .._generated import vertex_integrals as _vi
-from .connection import _cached, edge_transport, face_curvature
+from ..geometry import corner_positions
+from ..scalar import vertex_pattern
+from .connection import edge_transport, face_curvature
 
 __all__ = ["mass_matrix", "connection_laplacian", "operators", "smoothest_field",
            "OMEGA_SWITCH", "element_integrals"]
@@ -46,11 +47,6 @@ def _check_n(n) -> int:
     return int(n)
 
 
-def _corners(mesh) -> np.ndarray:
-    F = np.asarray(mesh.F)
-    return np.take(np.asarray(mesh.V, dtype=np.float64), F.ravel(), axis=0).reshape(F.shape + (3,))
-
-
 def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
     """(nF, 2, 3) complex128: the phase-stripped element integrals (``kind`` = "mass",
     "stiffness", or its holomorphic / Cauchy–Riemann parts "dz" (``∫ conj(∂Ψ_a) ∂Ψ_b``) and
@@ -61,7 +57,7 @@ def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
     n = _check_n(n)
     if kind not in ("mass", "stiffness", "dz", "dzbar"):
         raise ValueError(f"kind must be 'mass', 'stiffness', 'dz' or 'dzbar', got {kind!r}")
-    P = _corners(mesh)
+    P = corner_positions(mesh)
     Om = n * face_curvature(mesh)
     big = np.abs(Om) >= OMEGA_SWITCH
     closed = getattr(_vi, f"vertex_{kind}_closed")
@@ -72,20 +68,6 @@ def element_integrals(mesh, n: int, kind: str) -> np.ndarray:
     if (~big).any():
         out[~big] = series(P[~big], Om[~big])
     return out
-
-
-def _structure(mesh):
-    """CSR pattern of the one-ring stencil and the permutation that scatters
-    [upper (per edge, canonical i < j) | lower (per edge, conjugated) | diagonal] into it."""
-    edges = np.asarray(mesh.edges)
-    nV, nE = mesh.n_vertices, len(edges)
-    rows = np.concatenate([edges[:, 0], edges[:, 1], np.arange(nV)])
-    cols = np.concatenate([edges[:, 1], edges[:, 0], np.arange(nV)])
-    order = np.lexsort((cols, rows))
-    idx_t = np.int32 if 2 * nE + nV < 2**31 else np.int64
-    indptr = np.zeros(nV + 1, dtype=idx_t)
-    np.cumsum(np.bincount(rows, minlength=nV), out=indptr[1:])
-    return indptr, cols[order].astype(idx_t), order
 
 
 def _assemble(mesh, n: int, Y: np.ndarray, edge_phase=None) -> sps.csr_matrix:
@@ -105,9 +87,15 @@ def _assemble(mesh, n: int, Y: np.ndarray, edge_phase=None) -> sps.csr_matrix:
         edge_phase = n * edge_transport(mesh)
     upper = np.exp(-1j * edge_phase) * (re + 1j * im)
     diag = np.bincount(F.ravel(), weights=Y[:, 0, :].real.ravel(), minlength=nV)
-    indptr, indices, order = _cached(mesh, "csr_structure", lambda: _structure(mesh))
-    vals = np.concatenate([upper, upper.conj(), diag.astype(np.complex128)])[order]
-    return sps.csr_matrix((vals, indices, indptr), shape=(nV, nV))
+    indptr, indices, source = vertex_pattern(mesh)
+    # the pattern stores each edge value at (i, j) and (j, i); the lower triangle (column <
+    # row) gets the conjugate, read from a second copy of the edge values
+    lower = indices < np.repeat(np.arange(nV, dtype=indices.dtype), np.diff(indptr))
+    vals = np.take(np.concatenate([diag.astype(np.complex128), upper, upper.conj()]),
+                   source + nE * lower)
+    out = sps.csr_matrix((vals, indices.copy(), indptr.copy()), shape=(nV, nV))
+    out.has_sorted_indices = True  # by construction of the pattern
+    return out
 
 
 def operators(mesh, n: int = 1, *, lumped: bool = False):
@@ -138,11 +126,7 @@ def mass_matrix(mesh, n: int = 1, *, lumped: bool = False) -> sps.csr_matrix:
     """
     n = _check_n(n)
     if lumped:
-        F = np.asarray(mesh.F)
-        a = np.bincount(F.ravel(), weights=np.repeat(np.asarray(mesh.face_areas) / 3.0, 3),
-                        minlength=mesh.n_vertices).astype(np.complex128)
-        nV = mesh.n_vertices
-        return sps.csr_matrix((a, np.arange(nV), np.arange(nV + 1)), shape=(nV, nV))
+        return linalg.diag_csr(np.asarray(mesh.barycentric_areas), np.complex128)
     return _assemble(mesh, n, element_integrals(mesh, n, "mass"))
 
 
@@ -206,32 +190,23 @@ def smoothest_field(mesh, n: int = 1, *, lumped: bool = False, k: int = 1,
 
 def _smallest_pairs(A, M, sigma: float, k: int, info: dict | None = None):
     """Smallest ``k`` eigenpairs of ``A u = λ M u`` (Hermitian PSD ``A``, HPD ``M``) by
-    shift-invert Lanczos (ARPACK) about ``σ < 0``: ``A − σM`` (HPD) is factored once by
-    :func:`refimpl.linalg.shift_invert_operator` (CHOLMOD when installed, else SuperLU in
-    symmetric mode) and each iteration costs one pair of triangular solves. ``info``, if given,
-    receives ``factor_s``, ``lanczos_s``, ``solves`` and ``backend``.
+    shift-invert Lanczos about ``σ < 0`` (:func:`refimpl.linalg.smallest_eigenpairs`: ``A − σM``
+    factored once, one pair of triangular solves per iteration). ``info``, if given, receives
+    ``factor_s``, ``lanczos_s``, ``solves`` and ``backend``.
     Returns ``(X (nV, k), λ (k,))`` ascending; X M-orthogonal, not normalized."""
-    import time
-
     nV = A.shape[0]
-    op, fac = linalg.shift_invert_operator(A, M, sigma)
-    count = [0]
-
-    def solve(b):
-        count[0] += 1 if b.ndim == 1 else b.shape[1]
-        return fac.solve(b)
-
-    opc = sla.LinearOperator(A.shape, matvec=solve, matmat=solve, dtype=op.dtype)
     v0 = np.random.default_rng(0).standard_normal(nV).astype(np.complex128)
     # k = 1 (the smoothest field) asks ARPACK for one Ritz pair: any vector of a degenerate
-    # lowest cluster is a valid answer, and it needs 31 solves instead of 79 for six pairs
-    # (icosphere 6, n = 1). Several pairs keep two spares so a cluster is not cut.
+    # lowest cluster is a valid answer, and it needs fewer solves than six pairs. Several pairs
+    # keep two spares so a cluster is not cut.
     kk = 1 if k == 1 else min(k + 2, nV - 2)
-    t0 = time.perf_counter()
-    w, X = sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, OPinv=opc)
-    t1 = time.perf_counter()
-    if info is not None:
-        info.update(factor_s=fac.seconds, lanczos_s=t1 - t0, solves=count[0],
-                    backend=fac.backend)
-    order = np.argsort(w)[:k]
-    return X[:, order], w[order]
+    w, X = linalg.smallest_eigenpairs(A, M, sigma, kk, v0=v0, info=info)
+    return X[:, :k], w[:k]
+
+
+def smoothest_field_operators(A, M, area: float, k: int = 1):
+    """Smallest ``k`` eigenpairs of ``A u = λ M u`` (Hermitian PSD ``A``, HPD ``M``) by
+    shift-invert Lanczos about ``σ = −1/area`` (:func:`_smallest_pairs`). Returns
+    ``(X (nV, k) or (nV,) for k = 1, λ (k,) ascending)``."""
+    X, lam = _smallest_pairs(A, M, -1.0 / area, k)
+    return (X[:, 0] if k == 1 else X), lam

@@ -12,7 +12,7 @@ import math
 import time
 
 import numpy as np
-import scipy.sparse.linalg as sla
+from refimpl.linalg import smallest_eigenpairs
 
 from ..adapters.base import VERTEX_SYMMETRIES, design_singularities
 from ..corpus import mean_edge_length
@@ -88,8 +88,8 @@ def _smallest(A, M, k=1):
     area = float(np.real(M.sum()))  # 1ᴴ M 1 is not the area in general; only a scale here
     scale = max(abs(area), 1e-300)
     v0 = np.random.default_rng(0).standard_normal(n).astype(complex)
-    w = sla.eigsh(A.tocsc(), k=k, M=M.tocsc(), sigma=-1.0 / scale, which="LM", v0=v0,
-                  return_eigenvectors=False)
+    # opinv=None: a general LU of A − σM, since the A under test need not be PSD at all
+    w = smallest_eigenpairs(A, M, -1.0 / scale, k, v0=v0, opinv=None, vectors=False)
     return np.sort(w.real)
 
 
@@ -232,8 +232,8 @@ class VertexSphereSpectrum(Check):
                 k = sum(2 * l + 1 for l in ls)
                 kk = min(k + 2 * ls[-1] + 3, len(V) - 2)
                 v0 = np.random.default_rng(0).standard_normal(len(V)).astype(complex)
-                w = np.sort(sla.eigsh(A.tocsc(), k=kk, M=M.tocsc(), sigma=-1.0, v0=v0,
-                                      return_eigenvectors=False).real)[:k]
+                w = np.sort(smallest_eigenpairs(A, M, -1.0, kk, v0=v0, opinv=None,
+                                                vectors=False).real)[:k]
             except Exception as exc:  # noqa: BLE001
                 r = self.error(label, impl.name, params, exc)
                 r.status = FAIL
