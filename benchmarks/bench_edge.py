@@ -14,8 +14,9 @@ problem runs on ``icosphere(--design-level)`` (6 -> 81,920 faces, 7 -> 327,680).
 
 M (Eq. 17) has no gpytoolbox counterpart; its peer is the same matrix assembled from
 gpytoolbox's ``dec_d0, dec_d1, dec_h0, dec_h1, dec_h2`` by SciPy products (timed including
-those calls). ``hodge_laplacian_1[direct]`` is refimpl's direct stencil assembly (slower
-than the products in NumPy; kept as an independent check). The decomposition reports its
+those calls). ``hodge_laplacian_1[direct]`` is the direct stencil assembly that
+``tests/_edge_stencil.py`` keeps as an independent check (slower than the products in
+NumPy). The decomposition reports its
 split (setup / Cholesky factorizations / solves) from ``HodgeDecomposition.seconds``; the
 factorizations go through :func:`refimpl.linalg.spd_factor` (CHOLMOD when installed).
 
@@ -45,6 +46,17 @@ from refimpl import edge as E
 from refimpl import families
 
 from _timing import best_of  # noqa: E402  (benchmarks/ is on sys.path)
+
+
+def _direct_stencil():
+    """The tests' independent stencil assembly of Eq. 18 (tests/_edge_stencil.py)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from _edge_stencil import hodge_laplacian_1_direct
+
+    return hodge_laplacian_1_direct
 
 
 def _gp_hodge_laplacian(gp, V, F):
@@ -109,7 +121,7 @@ def _operators(args, out):
         "star2": (E.star2, lambda: gp.dec_h2(V, F)),
         "star0[circumcentric]": (E.star0, None),
         "hodge_laplacian_1": (E.hodge_laplacian_1, lambda: _gp_hodge_laplacian(gp, V, F)),
-        "hodge_laplacian_1[direct]": (lambda m: E.hodge_laplacian_1(m, method="direct"),
+        "hodge_laplacian_1[direct]": (lambda m: _direct_stencil()(m),
                                       lambda: _gp_hodge_laplacian(gp, V, F)),
     }
     if gp is not None:  # correctness first, through the adapter's sign/order maps

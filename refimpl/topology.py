@@ -31,8 +31,10 @@ from scipy.sparse.csgraph import connected_components
 __all__ = [
     "EdgeIncidence",
     "edge_incidence",
+    "edge_incidence_fast",
     "face_adjacency_components",
     "pinched_vertices",
+    "pinched_vertices_fast",
     "edge_slot_table",
     "wrong_way_edges",
     "orientation_double_cover",
@@ -152,8 +154,50 @@ def _sorted_halfedges(F: np.ndarray, vbits: int, method: str = "auto"):
     raise ValueError(f"unknown sort method {method!r}")
 
 
-def edge_incidence(F: np.ndarray, n_vertices: int, *, sort_method: str = "auto") -> EdgeIncidence:
+def edge_incidence(F: np.ndarray, n_vertices: int, *, fast: bool = True,
+                   sort_method: str = "auto") -> EdgeIncidence:
     """Number the undirected edges of ``F`` canonically and record face-edge incidence.
+
+    Half-edge slot ``3 f + k`` is local edge k of face f, traversed from ``F[f, k+1]`` to
+    ``F[f, k+2]``. Its undirected edge is the sorted pair ``(min, max)`` of those two vertices;
+    the canonical edges are the distinct sorted pairs in lexicographic order (``np.unique``
+    over rows), and ``face_edges`` is each slot's row in that list. A slot is *reversed* when
+    it runs high → low (``face_edge_signs = −1``). ``slots_by_edge`` lists the slots edge by
+    edge, low → high slots before reversed ones, each group by slot index; an edge with
+    exactly two slots makes them each other's twin.
+
+    This is the reference form (below, as written). ``fast=True`` (the default) returns the
+    identical result from :func:`edge_incidence_fast`, which replaces ``np.unique`` and the
+    lexicographic sort by one sort of packed 64-bit keys (several times faster on large
+    meshes; equal to this form, tested). ``sort_method`` is passed to it. Requires
+    ``n_vertices <= 2**31``.
+    """
+    if fast:
+        return edge_incidence_fast(F, n_vertices, sort_method=sort_method)
+    F = np.asarray(F, dtype=np.int64)
+    tail, head = F[:, NEXT].ravel(), F[:, PREV].ravel()  # slot 3 f + k: F[f, k+1] -> F[f, k+2]
+    pairs = np.stack([np.minimum(tail, head), np.maximum(tail, head)], axis=1)
+    reversed_slot = tail > head
+    edges, edge_of_slot = np.unique(pairs, axis=0, return_inverse=True)
+    edge_of_slot = edge_of_slot.reshape(-1)
+    count = np.bincount(edge_of_slot, minlength=len(edges))
+    slot = np.arange(F.size)
+    slots_by_edge = np.lexsort((slot, reversed_slot, edge_of_slot))
+    offsets = np.concatenate([[0], np.cumsum(count)])
+    twin = np.full(F.size, -1, dtype=np.int64)
+    two = offsets[:-1][count == 2]  # first position of every two-slot edge
+    a, b = slots_by_edge[two], slots_by_edge[two + 1]
+    twin[a], twin[b] = b, a
+    return EdgeIncidence(edges=edges.astype(np.int64), face_edges=edge_of_slot.reshape(-1, 3),
+                         edge_face_count=count.astype(np.int64), slots_by_edge=slots_by_edge,
+                         edge_offsets=offsets.astype(np.int64),
+                         reversed_by_edge=reversed_slot[slots_by_edge], twin_slots=twin,
+                         faces=F)
+
+
+def edge_incidence_fast(F: np.ndarray, n_vertices: int, *, sort_method: str = "auto"
+                        ) -> EdgeIncidence:
+    """:func:`edge_incidence`, the same result by one sort of packed half-edge keys.
 
     Edge ``e`` is the e-th pair ``(i, j)``, ``i < j``, in lexicographic order. Cost: one
     (stable) sort of the 3 nF half-edge keys ``((i << b) | j) << 1 | reversed`` with ``b`` the
@@ -384,9 +428,40 @@ def corner_next_and_pillows(inc: EdgeIncidence):
 
 
 def pinched_vertices(F: np.ndarray, next_corner: np.ndarray, n_vertices: int, *,
-                     degree: np.ndarray | None = None, max_walk: int = 64) -> np.ndarray:
+                     fast: bool = True, degree: np.ndarray | None = None,
+                     max_walk: int = 64) -> np.ndarray:
     """Vertices whose incident faces form more than one fan, from the CCW corner map of an
     oriented edge-manifold mesh (sorted int64 array of vertex indices).
+
+    ``next_corner`` (3 nF,) maps each corner to the next corner at the same vertex,
+    counter-clockwise (−1 where a boundary edge ends the fan). A *fan* of a vertex is a
+    connected component of the graph on its corners with an edge from every corner to its
+    next one; the vertex is manifold iff it has exactly one fan. Reference form (below): the
+    connected components of the whole corner graph, then the distinct (vertex, component)
+    pairs (``np.unique``), counted per vertex.
+
+    ``fast=True`` (the default) returns the identical result from
+    :func:`pinched_vertices_fast`, a vectorized fan walk that avoids building the graph
+    (``degree`` and ``max_walk`` are passed to it).
+    """
+    if fast:
+        return pinched_vertices_fast(F, next_corner, n_vertices, degree=degree,
+                                     max_walk=max_walk)
+    vert = np.asarray(F).ravel()
+    corner = np.arange(len(vert))
+    has_next = next_corner >= 0
+    graph = sp.coo_matrix((np.ones(int(has_next.sum())), (corner[has_next],
+                                                          next_corner[has_next])),
+                          shape=(len(vert), len(vert)))
+    _, fan = connected_components(graph, directed=False)
+    vertex_fans = np.unique(np.stack([vert, fan], axis=1), axis=0)
+    fans = np.bincount(vertex_fans[:, 0], minlength=n_vertices)
+    return np.flatnonzero(fans > 1)
+
+
+def pinched_vertices_fast(F: np.ndarray, next_corner: np.ndarray, n_vertices: int, *,
+                          degree: np.ndarray | None = None, max_walk: int = 64) -> np.ndarray:
+    """:func:`pinched_vertices` by a vectorized walk along the fans (same result).
 
     The corners at a vertex split into the chains and cycles of ``next_corner`` (its fans);
     the vertex is manifold iff there is exactly one. A vertex with two chain heads (corners

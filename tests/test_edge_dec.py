@@ -9,6 +9,8 @@ import refimpl
 from refimpl import TriMesh, families
 from refimpl import edge as E
 
+from _edge_stencil import hodge_laplacian_1_direct
+
 EPS = np.finfo(float).eps
 
 # unit square split along (1, 2): faces (0,1,2), (1,3,2)
@@ -113,8 +115,8 @@ def test_direct_stencil_assembly_equals_triple_products(make, boundary, kind):
     Eq. 17: same values to rounding. (SciPy's products drop entries that cancel exactly, as
     on the regular torus grid, so the patterns are compared only where both store values.)"""
     m = make()
-    A = E.hodge_laplacian_1(m, kind, boundary, method="direct")
-    B = E.hodge_laplacian_1(m, kind, boundary, method="triple")
+    A = hodge_laplacian_1_direct(m, kind, boundary)
+    B = E.hodge_laplacian_1(m, kind, boundary)
     assert A.has_sorted_indices and B.has_sorted_indices
     assert abs(A - B).max() <= 8 * EPS * abs(B).max()
     if boundary == "tangential" or not m.is_boundary_edge.any():

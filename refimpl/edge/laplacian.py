@@ -73,6 +73,7 @@ import scipy.sparse as sps
 
 from .dec import (check_positive, d0, d1, diagonal, star0_diagonal,
                   star1_diagonal)
+from .whitney import whitney_basis
 
 __all__ = ["hodge_laplacian_1", "BOUNDARY_CONDITIONS", "boundary_flux",
            "integrated_codifferential"]
@@ -96,8 +97,6 @@ def boundary_flux(mesh) -> sps.csr_matrix:
     end): ``(|e|/2) u(q) · n_out``. Units: those of c (field × length). Each boundary vertex
     row touches the three edges of each of its (at most two) boundary faces.
     """
-    from .whitney import whitney_basis
-
     nV, nE = mesh.n_vertices, mesh.n_edges
     be = np.flatnonzero(np.asarray(mesh.is_boundary_edge))
     if len(be) == 0:
@@ -156,81 +155,8 @@ def integrated_codifferential(mesh, kind: str = "circumcentric", boundary: str =
     return D, keep
 
 
-def _assemble_direct(mesh, s1: np.ndarray, inv0: np.ndarray, area: np.ndarray
-                     ) -> sps.csr_matrix:
-    """``d1ᵀ ⋆2 d1 + ⋆1 d0 diag(inv0) d0ᵀ ⋆1`` straight into CSR (no sparse products).
-
-    Row e = (i, j), i < j, is laid out as ``[star(i), star(j) \\ {e}]`` (each star sorted by
-    edge index; ``star(i) ∩ star(j) = {e}`` since edges are unique), so its length is
-    ``deg i + deg j − 1`` (11 on a valence-6 mesh, Eq. 18). Every vertex v contributes the
-    outer product of its incident signed ⋆1 values times inv0[v]; the face coupling of two
-    edges of face t meeting at corner v lands on the same slot as v's vertex coupling, and
-    the diagonal is computed per edge. Vertices are grouped by degree, so each group's pairs
-    form one dense (n_d, d, d) broadcast (no per-pair division)."""
-    E = np.asarray(mesh.edges)
-    nE, nV = len(E), mesh.n_vertices
-    it = np.int32 if 2 * nE < 2**31 - 1 else np.int64
-    v_of = E.ravel().astype(it)  # incidence slot 2e + side -> vertex
-    order = np.argsort(v_of, kind="stable").astype(it)  # by vertex, then by edge
-    deg = np.bincount(v_of, minlength=nV).astype(np.int64)
-    vstart = np.concatenate([[0], np.cumsum(deg)])
-    pos = np.empty(2 * nE, dtype=np.int64)
-    pos[order] = np.arange(2 * nE) - vstart[v_of[order]]  # position of e in v's star
-    inc_edge = order // 2
-    inc_side = order % 2
-    val = s1[inc_edge] * np.where(inc_side == 0, -1.0, 1.0)  # row v of d0ᵀ ⋆1
-    degi = deg[E[:, 0]]
-    indptr = np.concatenate([[0], np.cumsum(degi + deg[E[:, 1]] - 1)])
-    nnz = int(indptr[-1])
-    diag = indptr[:-1] + pos[0::2]  # slot of (e, e): position of e in star(i)
-    # per incidence (e, side), edge-major index 2e + side: where row e's segment for that
-    # endpoint starts (the second endpoint's segment skips the diagonal)
-    rowbase_em = (indptr[:-1, None] + np.array([0, 1]) * degi[:, None]).ravel()
-    rowbase = rowbase_em[order]  # the same, vertex-major (incidence slots)
-    data = np.zeros(nnz)
-    cols = np.empty(nnz, dtype=it)
-    # vertex part: the outer product of each star, vertices grouped by degree (so every
-    # pair block is a dense (n_d, d, d) broadcast); the diagonal slots are rewritten below
-    for d in np.unique(deg[deg > 0]):
-        vs = np.flatnonzero(deg == d)
-        sl = vstart[vs][:, None] + np.arange(d)  # (n_d, d) incidence slots
-        pq = np.arange(d)
-        gt = (pq[None, :] > pq[:, None]).astype(np.int64)
-        isj = inc_side[sl].astype(np.int64)
-        dst = rowbase[sl][:, :, None] + pq[None, None, :] - isj[:, :, None] * gt[None]
-        dst[:, pq, pq] = diag[inc_edge[sl]]
-        vl = val[sl]
-        data[dst] = vl[:, :, None] * vl[:, None, :] * inv0[vs][:, None, None]
-        cols[dst] = inc_edge[sl][:, None, :]
-    # diagonal: both endpoints and the faces of e
-    fe = np.asarray(mesh.face_edges)
-    data[diag] = s1 * s1 * (inv0[E[:, 0]] + inv0[E[:, 1]]) + np.bincount(
-        fe.ravel(), weights=np.repeat(1.0 / area, 3), minlength=nE)
-    # face part, off-diagonal: edges x, y of face t meeting at corner k share only F[t, k],
-    # so their slot is the one of that vertex's pair. Local edge k is opposite corner k and
-    # is walked from corner k+1 to k+2, so the side of F[t, k] follows from the signs.
-    sg = np.asarray(mesh.face_edge_signs, dtype=np.float64)
-    plus = sg > 0
-    slots, ws = [], []
-    for k in range(3):  # three corners, vectorized over faces
-        a, b = (k + 1) % 3, (k + 2) % 3  # a walked k+2 -> k, b walked k -> k+1
-        side_a = plus[:, a].astype(np.int64)
-        side_b = (~plus[:, b]).astype(np.int64)
-        ia, ib = 2 * fe[:, a] + side_a, 2 * fe[:, b] + side_b
-        pa, pb = pos[ia], pos[ib]
-        slots.append(rowbase_em[ia] + pb - side_a * (pb > pa))
-        slots.append(rowbase_em[ib] + pa - side_b * (pa > pb))
-        w = sg[:, a] * sg[:, b] / area
-        ws += [w, w]
-    for sl_, w_ in zip(slots, ws):  # two distinct edges share at most one face: unique slots
-        data[sl_] += w_
-    M = sps.csr_matrix((data, cols, indptr.astype(it)), shape=(nE, nE))
-    M.has_sorted_indices = False
-    return M
-
-
-def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangential",
-                      method: str = "triple") -> sps.csr_matrix:
+def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangential"
+                      ) -> sps.csr_matrix:
     """Weak 1-form Hodge Laplacian ``M = d1ᵀ ⋆2 d1 + Dᵀ ⋆0⁻¹ D`` (notes Part II Eq. 17, with
     ``D = d0ᵀ ⋆1`` in the interior), (nE, nE) symmetric CSR, units 1/area.
 
@@ -258,38 +184,33 @@ def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangen
     * ``"fisher_free"``: Fisher et al. 2007 as described in the notes: divergence at interior
       vertices only (kernel ``n_boundary_vertices − 1`` on a disk).
 
-    ``method``: ``"triple"`` (default) forms the sparse products ``d1ᵀ ⋆2 d1`` and
-    ``Dᵀ ⋆0⁻¹ D`` (SciPy's compiled SpGEMM); ``"direct"`` writes the per-row stencil of Eq. 18
-    straight into the CSR arrays by vectorized index arithmetic (row e = (i, j) holds the
-    stars of i and j; see ``_assemble_direct``), adding the boundary-row correction for
-    ``"free"``. Both give the same matrix to rounding (tested); measured on this 2-core
-    machine the direct assembly is *slower* in NumPy (level 7, 327k faces: 0.50–0.67 s vs
-    0.25–0.34 s; level 8, 1.3M faces: 4.1 s vs 2.6 s), so the products stay the default and
-    the direct path serves as an independent check of the stencil.
+    Assembled as the sparse products ``d1ᵀ ⋆2 d1`` and ``Dᵀ ⋆0⁻¹ D`` (SciPy's compiled
+    SpGEMM). The tests check it against a second, independent assembly that writes the
+    per-row stencil of Eq. 18 straight into CSR arrays.
 
     Raises :class:`~refimpl.edge.IndefiniteHodgeStarError` if ⋆0 has entries ≤ 0 on the
     vertices whose divergence is measured.
     """
+    return _hodge_laplacian_1(mesh, kind, boundary, _triple_products)
+
+
+def _triple_products(mesh, kind, boundary, D, inv0, area):
+    """``d1ᵀ ⋆2 d1 + Dᵀ ⋆0⁻¹ D`` by sparse products (``D`` the integrated codifferential of
+    ``boundary``, ``inv0`` the inverse ⋆0 with 0 where the divergence is not measured)."""
+    D1 = d1(mesh)
+    return (D1.T.tocsr() @ diagonal(1.0 / area) @ D1 + D.T.tocsr() @ diagonal(inv0) @ D).tocsr()
+
+
+def _hodge_laplacian_1(mesh, kind, boundary, assemble) -> sps.csr_matrix:
+    """:func:`hodge_laplacian_1` with the Gram part built by ``assemble(mesh, kind, boundary,
+    D, inv0, area)`` (the tests pass their own, independent stencil assembly)."""
     check_boundary(boundary)
-    if method not in ("direct", "triple"):
-        raise ValueError(f"unknown method {method!r}; valid: direct, triple")
     bnd = boundary if np.asarray(mesh.is_boundary_edge).any() else "tangential"
     D, keep = integrated_codifferential(mesh, kind, bnd)
     s0 = star0_diagonal(mesh, kind)
     check_positive(s0[keep], f"{kind} star0 (on the vertices where the divergence is measured)")
     inv0 = np.where(keep, 1.0 / np.where(keep, s0, 1.0), 0.0)
-    nE = mesh.n_edges
-    area = np.asarray(mesh.face_areas)
-    if method == "triple":
-        D1 = d1(mesh)
-        M = (D1.T.tocsr() @ diagonal(1.0 / area) @ D1 + D.T.tocsr() @ diagonal(inv0) @ D).tocsr()
-    else:
-        M = _assemble_direct(mesh, star1_diagonal(mesh, kind), inv0, area)
-        if bnd == "free":  # boundary rows of D carry the Whitney flux: replace their Gram part
-            D0, _ = integrated_codifferential(mesh, kind, "tangential")
-            bvi = np.flatnonzero(np.asarray(mesh.is_boundary_vertex))
-            Db, D0b, wb = D[bvi], D0[bvi], diagonal(inv0[bvi])
-            M = (M + (Db.T.tocsr() @ wb @ Db - D0b.T.tocsr() @ wb @ D0b)).tocsr()
+    M = assemble(mesh, kind, bnd, D, inv0, np.asarray(mesh.face_areas))
     if bnd == "normal":
         ok = ~np.asarray(mesh.is_boundary_edge)
         mask = diagonal(ok.astype(np.float64))
