@@ -32,10 +32,9 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 
-from .linalg import spd_factor
+from .linalg import sparse_lu, spd_factor
 
 __all__ = ["edge_vertex_incidence", "face_edge_incidence", "bfs_spanning_forest", "min_id_graph", "min_id_spanning_forest", "tree_cycles",
            "tree_transport", "closest_lattice", "least_norm_adjustment", "SingularityError",
@@ -217,7 +216,7 @@ def tree_cycles(D: sps.spmatrix, tree: np.ndarray, roots: np.ndarray, closing: n
     one sparse triangular solve ``D_Tᵀ c = δ_x − δ_root``; their entries are exactly 0 or ±1."""
     k = len(closing)
     T, keep = _tree_solver(D, tree, roots)
-    lu = sla.splu(T.T.tocsc(), permc_spec="COLAMD")
+    lu = sparse_lu(T.T)
     rhs = np.zeros((D.shape[1], 2 * k))
     rhs[tail, np.arange(k)] = 1.0
     rhs[head, k + np.arange(k)] = 1.0
@@ -235,8 +234,7 @@ def tree_transport(D: sps.spmatrix, tree: np.ndarray, roots: np.ndarray,
     transport along the spanning forest, one sparse triangular solve ``D_T a = phase_T``."""
     T, keep = _tree_solver(D, tree, roots)
     ang = np.zeros(D.shape[1])
-    # T is a permuted triangular matrix, not symmetric: LU, where it costs no fill
-    ang[keep] = sla.splu(T, permc_spec="COLAMD").solve(phase[tree])
+    ang[keep] = sparse_lu(T).solve(phase[tree])  # permuted triangular: the LU has no fill
     return ang
 
 

@@ -39,7 +39,7 @@ import scipy.sparse.linalg as sla
 
 __all__ = ["SPDFactor", "spd_factor", "spd_solve", "has_cholmod", "default_backend",
            "shift_invert_operator", "smallest_eigenpairs", "pinned_factor", "pinned_solve",
-           "PinnedFactor", "principal_submatrix", "diag_csr",
+           "PinnedFactor", "principal_submatrix", "diag_csr", "sparse_lu", "count_eigenvalues_below",
            "NotPositiveDefiniteError", "NotHermitianError"]
 
 BACKENDS = ("auto", "cholmod", "splu")
@@ -240,7 +240,7 @@ def smallest_eigenpairs(A: sps.spmatrix, M: sps.spmatrix, sigma: float, n_ritz: 
     A, M : (n, n) sparse Hermitian; for the default ``opinv="spd"``, ``A`` positive
         semi-definite, ``M`` positive definite and ``σ < 0``, so that ``A − σM`` is factored
         once by :func:`shift_invert_operator` (sparse Cholesky) and every Lanczos step is a pair
-        of triangular solves.
+        of triangular solves. ``M`` None (with a caller's ``opinv``): the standard problem.
     sigma : the shift (units of λ).
     n_ritz : how many Ritz pairs ARPACK computes (callers keep spares above the ones they need,
         so that a cluster is not cut).
@@ -273,15 +273,15 @@ def smallest_eigenpairs(A: sps.spmatrix, M: sps.spmatrix, sigma: float, n_ritz: 
         opinv = sla.LinearOperator(A.shape, matvec=solve, matmat=solve, dtype=op.dtype)
     kw = {} if ncv is None else {"ncv": ncv}
     t0 = time.perf_counter()
-    out = sla.eigsh(A.tocsc(), k=n_ritz, M=M.tocsc(), sigma=sigma, which="LM", v0=v0, tol=tol,
-                    OPinv=opinv, return_eigenvectors=vectors, **kw)
+    out = sla.eigsh(A.tocsc(), k=n_ritz, M=None if M is None else M.tocsc(), sigma=sigma,
+                    which="LM", v0=v0, tol=tol, OPinv=opinv, return_eigenvectors=vectors, **kw)
     if info is not None and fac is not None:
         info.update(factor_s=fac.seconds, lanczos_s=time.perf_counter() - t0, solves=count[0],
                     backend=fac.backend)
     if not vectors:
         return np.sort(out)
     w, X = out
-    order = np.argsort(w)
+    order = np.argsort(w, kind="stable")  # ARPACK's order is ascending already: keep ties
     return w[order], X[:, order]
 
 
@@ -367,3 +367,28 @@ def pinned_solve(A: sps.spmatrix, b: np.ndarray, pins: np.ndarray, *,
         timings["factor_" + key] = pf.factor_seconds
         timings["solve_" + key] = time.perf_counter() - t1
     return x
+
+
+def sparse_lu(A: sps.spmatrix):
+    """Sparse LU (SuperLU, COLAMD with partial pivoting) of a nonsingular, not necessarily
+    symmetric matrix: tree incidences (permuted triangular, so an LU costs no fill) and
+    saddle-point systems with a zero block. SPD systems go through :func:`spd_factor`.
+    Returns SciPy's ``SuperLU`` object (``.solve(b)``)."""
+    return sla.splu(sps.csc_matrix(A), permc_spec="COLAMD")
+
+
+def count_eigenvalues_below(A: sps.spmatrix, M: sps.spmatrix, tau: float) -> int:
+    """How many eigenvalues of the Hermitian pencil ``A x = λ M x`` (``M`` HPD) lie below
+    ``tau``, by Sylvester's law of inertia: the negative pivots of an ``LDLᵀ`` of the real
+    symmetric form ``[[Re, −Im], [Im, Re]]`` of ``A − τM`` (every eigenvalue of the complex
+    pencil appears twice there). ``A − τM`` is indefinite, so this is SuperLU in symmetric
+    mode with diagonal pivots (read as ``LDLᵀ``), not a Cholesky factorization. Raises
+    ``RuntimeError`` if SuperLU had to pivot off the diagonal (then no inertia is available)."""
+    S = (A - tau * M).tocsr()
+    R = sps.bmat([[S.real, -S.imag], [S.imag, S.real]], format="csc")
+    lu = sla.splu(R, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        raise RuntimeError("SuperLU pivoted off the diagonal: no inertia available")
+    neg = int((lu.U.diagonal() < 0).sum())
+    return neg // 2

@@ -97,13 +97,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import dijkstra
 
-from ..linalg import NotPositiveDefiniteError, shift_invert_operator, spd_factor
+from ..linalg import (NotPositiveDefiniteError, shift_invert_operator, smallest_eigenpairs,
+                      sparse_lu, spd_factor)
 from .dec import d1, diagonal, star0_diagonal, star1_diagonal
 from .errors import FormShapeError, FreeNullSpaceError, SingularDesignError
-from .hodge import harmonic_basis, harmonic_dimension, hodge_decomposition, sparse_lu
+from .hodge import harmonic_basis, harmonic_dimension, hodge_decomposition
 from .laplacian import hodge_laplacian_1, integrated_codifferential
 from .whitney import whitney_basis
 
@@ -479,8 +479,7 @@ def _free_null_error(mesh, K: sps.spmatrix, kind: str) -> FreeNullSpaceError:
     else:
         op, _ = shift_invert_operator(K, sps.identity(nE, format="csc"), -1e-9 * scale)
         while True:
-            w, V = sla.eigsh(K, k=k, sigma=-1e-9 * scale, OPinv=op, which="LM",
-                             v0=np.ones(nE))
+            w, V = smallest_eigenpairs(K, None, -1e-9 * scale, k, v0=np.ones(nE), opinv=op)
             if (w <= FREE_NULL_RTOL * scale).sum() < k or k >= nE - 2:
                 break
             k = min(2 * k, nE - 2)

@@ -30,23 +30,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import splu
 
 from ..cycles import min_id_graph, min_id_spanning_forest
-from ..linalg import pinned_solve
+from ..linalg import pinned_solve, sparse_lu
 from .dec import check_positive, d0, d1, diagonal, star1_diagonal
 from .errors import EdgeFormError, FormShapeError
 from .laplacian import check_boundary
 
 __all__ = ["HodgeDecomposition", "hodge_decomposition", "harmonic_basis",
            "harmonic_dimension", "cohomology_generators", "solve_pinned"]
-
-
-def sparse_lu(A: sps.spmatrix):
-    """Sparse LU (SuperLU, COLAMD with partial pivoting) of a nonsingular, not necessarily
-    symmetric matrix: the saddle-point systems with a zero block (the tree–cotree system
-    below, the ``"angle"`` design). SPD systems go through :func:`refimpl.linalg.spd_factor`."""
-    return splu(sps.csc_matrix(A), permc_spec="COLAMD")
 
 
 def solve_pinned(A: sps.csr_matrix, b: np.ndarray, groups: np.ndarray, singular: np.ndarray,

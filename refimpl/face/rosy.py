@@ -39,9 +39,9 @@ from fractions import Fraction
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as sla
 
-from ..linalg import diag_csr, shift_invert_operator, smallest_eigenpairs
+from ..linalg import (count_eigenvalues_below, diag_csr, shift_invert_operator,
+                      smallest_eigenpairs)
 from .connection import (ConnectionError_, interior_edges,
                          levi_civita_connection, vertex_incidence, wrap_angle)
 from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field, from_complex, to_complex
@@ -386,21 +386,6 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
     return from_power(mesh, w, n, unit=True), float(lam[0])
 
 
-def _count_below(A, M, tau: float) -> int:
-    """Eigenvalues of the Hermitian pencil ``A x = λ M x`` below ``tau`` by Sylvester's inertia of
-    the real symmetric form ``[[Re, −Im], [Im, Re]]`` of ``A − τM`` (every eigenvalue twice).
-    ``A − τM`` is indefinite, so this stays an LU with diagonal pivots (SuperLU in symmetric
-    mode, read as ``LDLᵀ``), not a Cholesky factorization."""
-    S = (A - tau * M).tocsr()
-    R = sps.bmat([[S.real, -S.imag], [S.imag, S.real]], format="csc")
-    lu = sla.splu(R, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        raise RuntimeError("SuperLU pivoted off the diagonal: no inertia available")
-    neg = int((lu.U.diagonal() < 0).sum())
-    return neg // 2
-
-
 def nfield_spectrum(mesh, n: int, k: int, *, weights="dec") -> np.ndarray:
     """The ``k`` smallest eigenvalues (ascending, 1/length²) of ``A w = λ M w`` (see
     :func:`smoothest_field`), guarded against Lanczos missing members of a nearly degenerate
@@ -425,7 +410,7 @@ def nfield_spectrum(mesh, n: int, k: int, *, weights="dec") -> np.ndarray:
         tau = 0.5 * (lam[k - 1] + lam[k])
         # the cut must fall in a gap; the floor 1/area keeps the test in units of 1/length²
         gap = lam[k] - lam[k - 1] > 1e-6 * max(abs(lam[k]), 1.0 / area.sum())
-        counts.append(_count_below(A, M, tau) if gap else -1)
+        counts.append(count_eigenvalues_below(A, M, tau) if gap else -1)
         if counts[-1] == k:
             return lam[:k]
     raise RuntimeError(f"eigsh kept missing eigenvalues: inertia counts {counts}, expected {k}")
