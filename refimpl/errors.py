@@ -31,6 +31,7 @@ __all__ = [
     "EdgeLengthError",
     "TriangleInequalityError",
     "IntrinsicMeshError",
+    "MeshParseError",
 ]
 
 _SHOW = 8  # how many offenders a message lists before eliding
@@ -172,3 +173,35 @@ class IntrinsicMeshError(MeshError):
             f"{what} needs vertex positions, but this mesh is intrinsic (defined by edge "
             "lengths only, TriMesh.from_lengths): only metric quantities (lengths, areas, "
             "angles, cotangents, dual areas, angle defects) and operators built from them exist")
+
+
+def _show(found) -> str:
+    """A short printable rendering of the offending bytes (never more than a token's worth)."""
+    if isinstance(found, (bytes, bytearray, memoryview)):
+        raw = bytes(found)
+        text = repr(raw[:32])[1:] + ("..." if len(raw) > 32 else "")
+        return text
+    return str(found)
+
+
+class MeshParseError(MeshError):
+    """A mesh file does not follow its format (see :func:`refimpl.io.read_mesh`).
+
+    ``file`` names the file, ``line`` (1-based, text formats) or ``offset`` (0-based byte,
+    binary formats and headers) where reading stopped, ``expected`` what the format requires
+    there and ``found`` what is there instead (a token at most, never more of the file).
+    """
+
+    def __init__(self, file, expected: str, found=None, *, line: int | None = None,
+                 offset: int | None = None):
+        self.file = str(file)
+        self.expected = expected
+        self.found = None if found is None else _show(found)
+        self.line = None if line is None else int(line)
+        self.offset = None if offset is None else int(offset)
+        where = (f"line {self.line}" if self.line is not None else
+                 f"byte {self.offset}" if self.offset is not None else "")
+        msg = f"{self.file}{': ' + where if where else ''}: expected {expected}"
+        if self.found is not None:
+            msg += f", found {self.found}"
+        super().__init__(msg)

@@ -1,7 +1,6 @@
-"""Reading meshes from files. Readers are libraries' (libigl for OBJ/OFF, meshio for PLY/STL);
-this module only normalises what they return: polygons are fan-triangulated (with a warning),
-and STL's per-facet vertex soup is welded on exact coordinate equality, since STL stores no
-connectivity at all.
+"""Reading meshes from files: strict, bounded, vectorized readers for OBJ, OFF, PLY and STL
+(:mod:`refimpl._readers`). Polygons are fan-triangulated (with a warning), and STL's per-facet
+vertex soup is welded on exact coordinate equality, since STL stores no connectivity at all.
 """
 
 from __future__ import annotations
@@ -10,6 +9,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+from .errors import MeshParseError
 
 __all__ = ["read_mesh", "fan_triangulate", "PolygonMeshWarning"]
 
@@ -42,32 +43,62 @@ def _weld_exact(V: np.ndarray, F: np.ndarray):
     return uniq, inverse.ravel()[F]
 
 
+def _fan(idx: np.ndarray, offsets: np.ndarray, source: str) -> np.ndarray:
+    """Faces given as runs ``idx[offsets[p]:offsets[p+1]]`` (each of >= 3 corners) as
+    triangles, fanned from each polygon's first corner; warns if any polygon is not a
+    triangle. Same triangles, in the same order, as :func:`fan_triangulate`."""
+    from ._readers._text import fan_triangles
+
+    k = np.diff(offsets)
+    if (k == 3).all():
+        return idx.reshape(-1, 3)
+    T = fan_triangles(idx, offsets)
+    warnings.warn(
+        f"{source}: {int((k > 3).sum())} polygons with up to {int(k.max())} corners were "
+        f"fan-triangulated into {len(T)} triangles (the file has {len(k)} faces)",
+        PolygonMeshWarning, stacklevel=3,
+    )
+    return T
+
+
 def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``path`` (.obj, .off, .ply, .stl) and return raw ``(V, F)``, unvalidated:
-    V (nV, 3) float64, F (nF, 3) int64. Vertices are never merged except for STL."""
+    """Read ``path`` (.obj, .off, .ply, .stl) and return raw ``(V, F)``, unvalidated as a
+    surface: V (nV, 3) float64, F (nF, 3) int64 indices into V. Vertices are never merged
+    except for STL, which has no connectivity; polygons are fan-triangulated with a
+    :class:`PolygonMeshWarning`.
+
+    Formats: OBJ (``v``, ``f`` with ``i``, ``i/t``, ``i//n``, ``i/t/n`` references, negative
+    ones relative), OFF (ASCII, with the C/N/ST header prefixes), PLY (ASCII, binary little
+    and big endian; faces ``vertex_indices`` or ``vertex_index``), STL (ASCII and binary).
+
+    Reading is strict: every number must match the decimal grammar
+    ``[+-]?(d+[.d*]|.d+)([eE][+-]?d+)?`` (no hex, inf, nan) and be finite, every index must
+    be an integer naming an existing vertex, every face must have >= 3 corners, and declared
+    counts must match the data exactly. Counts are checked against the file size before
+    anything of their size is allocated, and work and memory grow linearly with the bytes.
+    A file that breaks any rule raises :class:`refimpl.errors.MeshParseError` (a
+    ``MeshError``) with the file, the line (text) or byte offset (binary) and what was
+    expected there; a missing file raises ``FileNotFoundError``. Nothing else is raised.
+    """
+    from ._readers.obj import read_obj
+    from ._readers.off import read_off
+    from ._readers.ply import read_ply
+    from ._readers.stl import read_stl
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no mesh file at {path}")
     ext = path.suffix.lower()
-    if ext in (".obj", ".off"):
-        import igl
-
-        if ext == ".obj":
-            V, _, _, F, _, _ = igl.readOBJ(str(path))
-        else:
-            V, F, _ = igl.readOFF(str(path))
-        F = fan_triangulate(F, path.name)
-        return np.asarray(V, dtype=np.float64), F
-    if ext in (".ply", ".stl"):
-        import meshio
-
-        m = meshio.read(str(path))
-        blocks = [c.data for c in m.cells if c.type in ("triangle", "quad", "polygon")]
-        if not blocks:
-            raise ValueError(f"{path.name}: no surface cells (found {[c.type for c in m.cells]})")
-        F = np.concatenate([fan_triangulate(b, path.name) for b in blocks])
-        V = np.asarray(m.points, dtype=np.float64)[:, :3]
-        if ext == ".stl":
-            V, F = _weld_exact(V, F)
+    readers = {".obj": read_obj, ".off": read_off, ".ply": read_ply}
+    if ext not in readers and ext != ".stl":
+        raise MeshParseError(path.name, "a mesh file name ending in .obj, .off, .ply or .stl",
+                             ext or "no extension")
+    data = path.read_bytes()
+    if ext == ".stl":
+        soup = read_stl(data, path.name)
+        V, F = _weld_exact(soup.reshape(-1, 3),
+                           np.arange(3 * len(soup), dtype=np.int64).reshape(-1, 3))
         return V, F
-    raise ValueError(f"unsupported mesh format {ext!r} for {path.name}: use .obj, .off, .ply or .stl")
+    V, idx, offsets = readers[ext](data, path.name)
+    return np.ascontiguousarray(V, dtype=np.float64), _fan(np.asarray(idx, np.int64),
+                                                           offsets, path.name)

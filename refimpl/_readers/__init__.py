@@ -1,0 +1,1 @@
+"""Strict, bounded, vectorized readers behind :func:`refimpl.io.read_mesh` (private)."""
