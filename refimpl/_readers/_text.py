@@ -145,14 +145,14 @@ class Tokens:
         return out
 
     # ------------------------------------------------------------------ numbers
-    def _run(self, idx, table, accept, max_chars, expected, stop_at_slash=False):
-        """Check tokens ``idx`` against an automaton; yield (positions, windows) per length.
+    def _run(self, idx, table, accept, max_chars, expected, too_long=None):
+        """Check tokens ``idx`` against an automaton; return (positions, windows) per length.
 
         Raises at the first (lowest) token that is not accepted."""
         idx = np.asarray(idx, dtype=np.int64)
         L = self.length[idx]
         if len(idx) and L.max() > max_chars:
-            self.fail_token(idx[np.flatnonzero(L > max_chars)[0]], expected)
+            self.fail_token(idx[np.flatnonzero(L > max_chars)[0]], too_long or expected)
         bad = np.zeros(len(idx), dtype=bool)
         groups = []
         for w in np.unique(L).tolist():  # loop over distinct token lengths (at most max_chars)
@@ -185,7 +185,8 @@ class Tokens:
         """Tokens ``idx`` as int64, each strictly ``[+-]?d+`` of at most 18 digits."""
         idx = np.asarray(idx, dtype=np.int64)
         out = np.empty(len(idx), dtype=np.int64)
-        for pos, win in self._run(idx, _INT, _INT_ACCEPT, MAX_INT_CHARS, what):
+        for pos, win in self._run(idx, _INT, _INT_ACCEPT, MAX_INT_CHARS, what,
+                                  what + " of at most 18 digits"):
             if win.shape[1] == MAX_INT_CHARS:  # 19 characters are fine only with a sign
                 unsigned = _CLASS[win[:, 0]] != 1
                 if unsigned.any():
@@ -198,7 +199,8 @@ class Tokens:
     def obj_refs(self, idx, what="a vertex reference i, i/t, i//n or i/t/n") -> np.ndarray:
         """The vertex index (before any '/') of OBJ face tokens ``idx``, as int64."""
         idx = np.asarray(idx, dtype=np.int64)
-        groups = self._run(idx, _REF, _REF_ACCEPT, 3 * MAX_INT_CHARS + 2, what)
+        groups = self._run(idx, _REF, _REF_ACCEPT, 3 * MAX_INT_CHARS + 2, what,
+                           "a vertex reference of at most 59 characters")
         vlen = np.empty(len(idx), dtype=np.int64)
         for pos, win in groups:
             slash = win == ord("/")

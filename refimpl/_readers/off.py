@@ -23,7 +23,7 @@ def read_off(data: bytes, file: str):
     if T.n_rows == 0:
         raise MeshParseError(file, "the OFF keyword", "an empty file", line=1)
     head = T.token(0)
-    m = _HEADER.fullmatch(head) if T.length[0] <= 6 else None
+    m = _HEADER.fullmatch(head) if T.length[0] <= 7 else None
     if m is None:
         T.fail_token(0, "the OFF keyword (OFF, COFF, NOFF, CNOFF, STOFF, ...)")
     per_vertex = [3 + (3 if m.group(3) else 0) + (2 if m.group(1) else 0)]

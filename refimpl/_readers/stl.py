@@ -72,13 +72,17 @@ def _read_ascii(data, file):
         T.fail_token(end, "'endsolid' on the last line (the file may be truncated)")
     body = end - first
     if body % 21 or body == 0:
-        # Find the first facet that does not fit, to name its line.
-        nf = body // 21
+        # Name the first token that breaks the facet pattern: in the whole facets, in the
+        # partial last one, or 'endsolid' standing where the partial facet goes on.
+        nf, r = divmod(body, 21)
         _check_facets(T, first, nf, file)
         if body == 0:
             T.fail_row(last_row, "at least one facet before 'endsolid'", T.token(end))
-        T.fail_token(first + 21 * nf, "'facet normal ...' with 21 tokens per facet, "
-                     "or 'endsolid'")
+        at = first + 21 * nf
+        for j in range(r):  # loop over the (at most 20) tokens of the partial facet
+            if _FACET[j] is not None and not T.equals_ci([at + j], _FACET[j])[0]:
+                T.fail_token(at + j, f"'{_FACET[j].decode()}'")
+        T.fail_token(end, f"'{_FACET[r].decode()}'" if _FACET[r] else "a number")
     nf = body // 21
     _check_facets(T, first, nf, file)
     pos = first + 21 * np.arange(nf, dtype=np.int64)[:, None]
