@@ -452,7 +452,6 @@ def _load_reader(kind):
         ns = {"__name__": "old_io"}
         exec(compile(src, "old_io.py", "exec"), ns)
         return ns["read_mesh"]
-    from importlib import import_module  # noqa: F401
     if kind == "plyfile":
         import plyfile
 

@@ -119,7 +119,8 @@ def test_ply_and_stl_match_meshio_the_previous_reader(tmp_path, shared_meshes):
     igl = pytest.importorskip("igl")
     V, F = igl.readOFF(str(shared_meshes / "decimated-knight.off"))[:2]
     V, F = np.asarray(V, np.float64), np.asarray(F, np.int64)
-    for name, data in [("a.ply", _ply(V, F, "ascii")), ("b.ply", _ply(V, F, "binary_little_endian")),
+    for name, data in [("a.ply", _ply(V, F, "ascii")),
+                       ("b.ply", _ply(V, F, "binary_little_endian")),
                        ("c.ply", _ply(V, F, "binary_big_endian", "float")),
                        ("a.stl", _stl(V, F, False)), ("b.stl", _stl(V, F, True))]:
         p = write(tmp_path, name, data)

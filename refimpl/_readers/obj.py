@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeshParseError
-from ._text import Tokens, fan_triangles, row_tokens
+from ._text import Tokens, row_tokens
 
 # Statements of the OBJ specification whose arguments carry no surface geometry for us.
 _SKIPPED = [b"o", b"g", b"s", b"mg", b"usemtl", b"mtllib", b"l", b"p", b"cstype", b"deg",
