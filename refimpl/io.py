@@ -69,7 +69,10 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
 
     Formats: OBJ (``v``, ``f`` with ``i``, ``i/t``, ``i//n``, ``i/t/n`` references, negative
     ones relative), OFF (ASCII, with the C/N/ST header prefixes), PLY (ASCII, binary little
-    and big endian; faces ``vertex_indices`` or ``vertex_index``), STL (ASCII and binary).
+    and big endian; faces ``vertex_indices`` or ``vertex_index``; every value is rounded to
+    its declared type, so an ASCII ``float`` coordinate is the float32 nearest to its text),
+    STL (ASCII and binary). Not supported: OBJ free-form geometry (its statements are skipped);
+    OBJ line continuations, binary OFF and ASCII STL holding several solids (refused).
 
     Reading is strict: every number must match the decimal grammar
     ``[+-]?(d+[.d*]|.d+)([eE][+-]?d+)?`` (no hex, inf, nan) and be finite, every index must
@@ -78,7 +81,8 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
     anything of their size is allocated, and work and memory grow linearly with the bytes.
     A file that breaks any rule raises :class:`refimpl.errors.MeshParseError` (a
     ``MeshError``) with the file, the line (text) or byte offset (binary) and what was
-    expected there; a missing file raises ``FileNotFoundError``. Nothing else is raised.
+    expected there; a missing or unreadable file raises an ``OSError``. No other exception
+    comes from a file's content.
     """
     from ._readers.obj import read_obj
     from ._readers.off import read_off
