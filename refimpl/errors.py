@@ -31,6 +31,7 @@ __all__ = [
     "EdgeLengthError",
     "TriangleInequalityError",
     "IntrinsicMeshError",
+    "MeshScaleError",
 ]
 
 _SHOW = 8  # how many offenders a message lists before eliding
@@ -172,3 +173,14 @@ class IntrinsicMeshError(MeshError):
             f"{what} needs vertex positions, but this mesh is intrinsic (defined by edge "
             "lengths only, TriMesh.from_lengths): only metric quantities (lengths, areas, "
             "angles, cotangents, dual areas, angle defects) and operators built from them exist")
+
+
+class MeshScaleError(MeshError):
+    """Faces whose squared edge lengths or area are outside the range in which the operators
+    can be evaluated in float64 (edge lengths beyond about 5.8e76 or below about 2.4e-77, see
+    :func:`refimpl.validation.out_of_range_faces`): the input is valid, but its metric
+    would over- or underflow. Rescaling the input fixes it, since every operator is
+    homogeneous in the unit of length. Degenerate faces are reported as such (:class:`ZeroAreaFaceError`,
+    :class:`TriangleInequalityError`) at every scale, before this check."""
+
+    element = "face"

@@ -9,21 +9,108 @@ invalidating.
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cached_property
 from os import PathLike
 
 import numpy as np
+import scipy.sparse as sps
 
 from . import geometry as G
 from . import topology as T
-from .validation import validate
+from .validation import _EPS16, _raise_if_out_of_range, validate
 
 __all__ = ["TriMesh", "IntrinsicTriMesh"]
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
+def frozen(a) -> np.ndarray:
+    """A read-only copy of the array ``a`` that no caller can make writeable again.
+
+    ``a.flags.writeable = False`` alone is a request that ``a.flags.writeable = True`` undoes.
+    The copy returned here is a view of an immutable ``bytes`` object, so numpy refuses to
+    make it (or any view of it) writeable: setting the flag raises ``ValueError``, as does
+    every in-place write. An array that is already backed that way is returned as is.
+    Costs one copy of the data (the original is released when the caller drops it)."""
+    a = np.asarray(a)
+    if _is_frozen(a):
+        return a
+    if a.dtype.hasobject:
+        raise TypeError(f"cannot freeze an array of Python objects (dtype {a.dtype})")
+    return np.frombuffer(a.tobytes(), dtype=a.dtype).reshape(a.shape)
+
+
+def _is_frozen(a: np.ndarray) -> bool:
+    base = a
+    while isinstance(base, np.ndarray):
+        base = base.base
+    return isinstance(base, bytes) and not a.flags.writeable
+
+
+class _FrozenIncidence(T.EdgeIncidence):
+    """:class:`refimpl.topology.EdgeIncidence` whose arrays, including the lazily computed
+    ``face_edge_signs``, are :func:`frozen`."""
+
+    @cached_property
+    def face_edge_signs(self) -> np.ndarray:
+        return frozen(T.EdgeIncidence.face_edge_signs.func(self))
+
+
+def _freeze(value, memo: dict | None = None):
+    """``value`` with every array inside it :func:`frozen`: arrays, tuples of values, an
+    :class:`~refimpl.topology.EdgeIncidence` (as a :class:`_FrozenIncidence`), CSR/CSC
+    matrices (data, indices, indptr); Python scalars and ``None`` pass through. ``memo``
+    (id -> frozen copy) keeps arrays shared by several values shared after freezing."""
+    memo = {} if memo is None else memo
+    if isinstance(value, np.ndarray):
+        key = id(value)
+        if key not in memo:
+            memo[key] = (value, frozen(value))  # keep value alive: ids stay unique
+        return memo[key][1]
+    if isinstance(value, tuple):
+        return tuple(_freeze(v, memo) for v in value)
+    if isinstance(value, T.EdgeIncidence):
+        out = _FrozenIncidence(**{f.name: _freeze(getattr(value, f.name), memo)
+                                  for f in dataclasses.fields(value)})
+        if "face_edge_signs" in value.__dict__:
+            out.__dict__["face_edge_signs"] = _freeze(value.__dict__["face_edge_signs"], memo)
+        return out
+    if sps.issparse(value) and value.format in ("csr", "csc"):
+        out = type(value)((_freeze(value.data, memo), _freeze(value.indices, memo),
+                           _freeze(value.indptr, memo)), shape=value.shape, copy=False)
+        out.has_sorted_indices = value.has_sorted_indices
+        return out
+    if value is None or isinstance(value, (bool, int, float, np.generic)):
+        return value
+    raise TypeError(f"a mesh cannot cache a {type(value).__name__}: no frozen form")
+
+
+def _store(mesh, **values) -> None:
+    """Set the fields of a new mesh, frozen together (arrays shared between the values stay
+    shared): the only place besides :class:`_cached` that writes a mesh's ``__dict__``."""
+    memo: dict = {}
+    for name, value in values.items():
+        mesh.__dict__[name] = _freeze(value, memo)
+
+
+class _cached:
+    """Like :func:`functools.cached_property`, for immutable meshes: the value is computed on
+    first access, passed through :func:`_freeze` and stored in the instance ``__dict__``
+    (which then shadows this descriptor, so later reads cost a dict lookup)."""
+
+    def __init__(self, func):
+        self.func = func
+        self.__doc__ = func.__doc__
+        self.__wrapped__ = func
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        value = _freeze(self.func(instance))
+        instance.__dict__[self.name] = value
+        return value
 
 
 class TriMesh:
@@ -58,22 +145,13 @@ class TriMesh:
                  remove_unreferenced: bool = False):
         checked = validate(V, F, repair_orientation=repair_orientation,
                            remove_unreferenced=remove_unreferenced)
-        d = self.__dict__
-        d["V"] = _frozen(checked.V)
-        d["F"] = _frozen(checked.F)
-        d["_incidence"] = checked.incidence
-        d["vertex_map"] = _frozen(checked.vertex_map)
-        d["flipped_faces"] = _frozen(checked.flipped_faces)
-        # By-products of validation, kept so that no cached property recomputes them.
-        d["next_corner_ccw"] = _frozen(checked.next_corner)
-        d["face_area_vectors"] = _frozen(checked.face_area_vectors)
-        d["local_edge_lengths_squared"] = _frozen(checked.local_edge_lengths_squared)
-        d["face_areas"] = _frozen(checked.face_areas)
-        inc = checked.incidence
-        for a in (inc.edges, inc.face_edges, inc.edge_face_count,
-                  inc.slots_by_edge, inc.edge_offsets, inc.reversed_by_edge,
-                  inc.twin_slots, inc.faces):
-            _frozen(a)
+        _store(self, V=checked.V, F=checked.F, _incidence=checked.incidence,
+               vertex_map=checked.vertex_map, flipped_faces=checked.flipped_faces,
+               # by-products of validation, kept so that no cached property recomputes them
+               next_corner_ccw=checked.next_corner,
+               face_area_vectors=checked.face_area_vectors,
+               local_edge_lengths_squared=checked.local_edge_lengths_squared,
+               face_areas=checked.face_areas)
 
     @classmethod
     def from_file(cls, path: str | PathLike, **kwargs) -> "TriMesh":
@@ -105,6 +183,16 @@ class TriMesh:
 
     def __delattr__(self, name):
         raise AttributeError(f"TriMesh is immutable; cannot delete {name!r}")
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __setstate__(self, state):
+        # unpickling: the arrays arrive as fresh writeable copies; freeze them again
+        _store(self, **state)
 
     def __repr__(self) -> str:
         return (f"TriMesh(nV={self.n_vertices}, nE={self.n_edges}, nF={self.n_faces}, "
@@ -152,47 +240,47 @@ class TriMesh:
         """(nE, 2) int64: local index k of the edge within each face of ``edge_faces``."""
         return self._edge_faces_local[1]
 
-    @cached_property
+    @_cached
     def _slot_table(self) -> np.ndarray:
-        return _frozen(T.edge_slot_table(self._incidence)[0])
+        return T.edge_slot_table(self._incidence)[0]
 
-    @cached_property
+    @_cached
     def _edge_faces_local(self):
         faces, local = T.edge_faces_table(self._slot_table)
-        return _frozen(faces), _frozen(local)
+        return faces, local
 
-    @cached_property
+    @_cached
     def _vertex_pattern(self):
         """CSR structure shared by the vertex operators (:func:`T.vertex_csr_pattern`)."""
-        return tuple(_frozen(a) for a in T.vertex_csr_pattern(self.edges, self.n_vertices))
+        return T.vertex_csr_pattern(self.edges, self.n_vertices)
 
-    @cached_property
+    @_cached
     def is_boundary_edge(self) -> np.ndarray:
         """(nE,) bool: edges with exactly one incident face."""
-        return _frozen(self._incidence.edge_face_count == 1)
+        return self._incidence.edge_face_count == 1
 
-    @cached_property
+    @_cached
     def is_boundary_vertex(self) -> np.ndarray:
         """(nV,) bool: vertices on a boundary edge."""
         mask = np.zeros(self.n_vertices, dtype=bool)
         mask[self.edges[self.is_boundary_edge].ravel()] = True
-        return _frozen(mask)
+        return mask
 
-    @cached_property
+    @_cached
     def boundary_loops(self) -> tuple:
         """Ordered boundary loops: a tuple of int64 vertex arrays, each running the way its
         faces traverse it (the surface lies to the left), starting at its smallest vertex."""
         he = T.boundary_halfedges(self.F, self._incidence.edge_face_count, self.face_edges)
-        return tuple(_frozen(loop) for loop in T.boundary_loops(he, self.n_vertices))
+        return tuple(T.boundary_loops(he, self.n_vertices))
 
     @property
     def n_boundary_loops(self) -> int:
         return len(self.boundary_loops)
 
-    @cached_property
+    @_cached
     def _components(self):
         n, label = T.face_adjacency_components(self._incidence)
-        return n, _frozen(label)
+        return n, label
 
     @property
     def n_components(self) -> int:
@@ -204,49 +292,48 @@ class TriMesh:
         """(nF,) int64: component label of every face, 0..n_components-1."""
         return self._components[1]
 
-    @cached_property
+    @_cached
     def vertex_components(self) -> np.ndarray:
         """(nV,) int64: component label of every vertex."""
         label = np.empty(self.n_vertices, dtype=np.int64)
         label[self.F.ravel()] = np.repeat(self.face_components, 3)
-        return _frozen(label)
+        return label
 
-    @cached_property
+    @_cached
     def euler_characteristic(self) -> int:
         """chi = nV - nE + nF."""
         return int(self.n_vertices - self.n_edges + self.n_faces)
 
-    @cached_property
+    @_cached
     def component_euler_characteristic(self) -> np.ndarray:
         """(n_components,) int64: chi of every component."""
         n = self.n_components
         v = np.bincount(self.vertex_components, minlength=n)
         e = np.bincount(self.vertex_components[self.edges[:, 0]], minlength=n)
         f = np.bincount(self.face_components, minlength=n)
-        return _frozen((v - e + f).astype(np.int64))
+        return (v - e + f).astype(np.int64)
 
-    @cached_property
+    @_cached
     def component_boundary_loops(self) -> np.ndarray:
         """(n_components,) int64: number of boundary loops of every component."""
         firsts = np.array([loop[0] for loop in self.boundary_loops], dtype=np.int64)
-        return _frozen(np.bincount(self.vertex_components[firsts],
-                                   minlength=self.n_components).astype(np.int64))
+        return np.bincount(self.vertex_components[firsts],
+                                   minlength=self.n_components).astype(np.int64)
 
-    @cached_property
+    @_cached
     def component_genus(self) -> np.ndarray:
         """(n_components,) int64: g_c = (2 - chi_c - b_c) / 2 for each component."""
         twice = 2 - self.component_euler_characteristic - self.component_boundary_loops
-        return _frozen(twice // 2)
+        return twice // 2
 
     @property
     def genus(self) -> int:
         """Total genus: the sum of the components' genera."""
         return int(self.component_genus.sum())
 
-    @cached_property
+    @_cached
     def _one_rings(self):
-        arrays = T.one_rings(self.F, self.next_corner_ccw, self.n_vertices)
-        return tuple(_frozen(a) for a in arrays)
+        return tuple(T.one_rings(self.F, self.next_corner_ccw, self.n_vertices))
 
     @property
     def one_ring_offsets(self) -> np.ndarray:
@@ -274,74 +361,74 @@ class TriMesh:
     # Set by the constructor from validation (geometry.face_metric): face_area_vectors (nF, 3)
     # = (p1-p0) x (p2-p0), local_edge_lengths_squared (nF, 3), squared length of the edge
     # opposite corner k, and face_areas (nF,) (the property below is never reached then).
-    @cached_property
+    @_cached
     def edge_vectors(self) -> np.ndarray:
         """(nE, 3): p_j - p_i for edge (i, j)."""
-        return _frozen(self.V[self.edges[:, 1]] - self.V[self.edges[:, 0]])
+        return self.V[self.edges[:, 1]] - self.V[self.edges[:, 0]]
 
-    @cached_property
+    @_cached
     def edge_lengths(self) -> np.ndarray:
         """(nE,): |e|."""
-        return _frozen(np.linalg.norm(self.edge_vectors, axis=1))
+        return np.linalg.norm(self.edge_vectors, axis=1)
 
-    @cached_property
+    @_cached
     def mean_edge_length(self) -> float:
         """Mean edge length, the mesh size h reported by refinement families."""
         return float(self.edge_lengths.mean())
 
-    @cached_property
+    @_cached
     def face_areas(self) -> np.ndarray:
         """(nF,): |t|."""
-        return _frozen(0.5 * np.sqrt(np.einsum("fi,fi->f", self.face_area_vectors,
-                                               self.face_area_vectors)))
+        return 0.5 * np.sqrt(np.einsum("fi,fi->f", self.face_area_vectors,
+                                               self.face_area_vectors))
 
-    @cached_property
+    @_cached
     def face_normals(self) -> np.ndarray:
         """(nF, 3): unit normals (outward for CCW faces)."""
-        return _frozen(self.face_area_vectors / (2.0 * self.face_areas[:, None]))
+        return self.face_area_vectors / (2.0 * self.face_areas[:, None])
 
-    @cached_property
+    @_cached
     def corner_angles(self) -> np.ndarray:
         """(nF, 3): angle at each corner (radians)."""
-        return _frozen(G.corner_angles_from(self.local_edge_lengths_squared, self.face_areas))
+        return G.corner_angles_from(self.local_edge_lengths_squared, self.face_areas)
 
-    @cached_property
+    @_cached
     def cotangents(self) -> np.ndarray:
         """(nF, 3): cot of each corner angle; weighs the opposite local edge."""
-        return _frozen(G.cotangents_from(self.local_edge_lengths_squared, self.face_areas))
+        return G.cotangents_from(self.local_edge_lengths_squared, self.face_areas)
 
-    @cached_property
+    @_cached
     def vertex_normals(self) -> np.ndarray:
         """(nV, 3): unit, angle-weighted vertex normals."""
-        return _frozen(G.vertex_normals(self.V, self.F, self.corner_angles, self.face_normals))
+        return G.vertex_normals(self.V, self.F, self.corner_angles, self.face_normals)
 
-    @cached_property
+    @_cached
     def barycentric_areas(self) -> np.ndarray:
         """(nV,): one third of the one-ring area (the notes' a_i)."""
-        return _frozen(G.barycentric_areas(self.F, self.face_areas, self.n_vertices))
+        return G.barycentric_areas(self.F, self.face_areas, self.n_vertices)
 
-    @cached_property
+    @_cached
     def voronoi_areas(self) -> np.ndarray:
         """(nV,): signed circumcentric dual areas (DEC star0); negative possible if obtuse."""
-        return _frozen(G.voronoi_areas(self.F, self.local_edge_lengths_squared,
-                                       self.cotangents, self.n_vertices))
+        return G.voronoi_areas(self.F, self.local_edge_lengths_squared,
+                                       self.cotangents, self.n_vertices)
 
-    @cached_property
+    @_cached
     def angle_defects(self) -> np.ndarray:
         """(nV,): 2 pi - sum(theta) inside, pi - sum(theta) on the boundary; sums to 2 pi chi."""
-        return _frozen(G.angle_defects(self.F, self.corner_angles, self.is_boundary_vertex))
+        return G.angle_defects(self.F, self.corner_angles, self.is_boundary_vertex)
 
-    @cached_property
+    @_cached
     def face_frames(self) -> np.ndarray:
         """(nF, 2, 3): (e1, e2) per face, e1 along p[F[f,1]] - p[F[f,0]], e2 = n x e1."""
-        return _frozen(G.face_frames(self.V, self.F, self.face_normals))
+        return G.face_frames(self.V, self.F, self.face_normals)
 
-    @cached_property
+    @_cached
     def vertex_frames(self) -> np.ndarray:
         """(nV, 2, 3): (e1, e2) per vertex, e1 along the first one-ring edge projected onto
         the tangent plane of ``vertex_normals``, e2 = n x e1."""
-        return _frozen(G.vertex_frames(self.V, self.vertex_normals, self.one_ring_offsets,
-                                       self.one_ring_vertices))
+        return G.vertex_frames(self.V, self.vertex_normals, self.one_ring_offsets,
+                                       self.one_ring_vertices)
 
 
 def _moment_curve(n: int) -> np.ndarray:
@@ -421,31 +508,33 @@ class IntrinsicTriMesh(TriMesh):
             raise E.EdgeLengthError.listing(
                 "edges whose length is not finite and positive", inc.edges[bad],
                 detail=f"edge {tuple(inc.edges[bad[0]].tolist())} has length {ell[bad[0]]}")
-        l2 = G.local_lengths_squared_from_edge_lengths(ell, inc.face_edges)
-        bad = G.degenerate_faces_from_lengths(l2)
+        # Each face is scaled by the power of two 2^-e that brings its longest edge into
+        # [1/2, 1): Heron's formula then neither over- nor underflows at any scale and (the
+        # scaling being exact) agrees bitwise with the unscaled one wherever that does not.
+        local = ell[inc.face_edges]
+        e = np.frexp(local.max(axis=1))[1][:, None]
+        l2_unit = np.ldexp(local, -e) ** 2
+        area_unit = G.face_areas_from_lengths(l2_unit)
+        # The zero-area test of embedded meshes, |2t| <= 16 eps max l^2, on Kahan's Heron
+        # area (0 when the triangle inequality fails); accurate to a few ulps, unlike the
+        # squared-length form of 16 A^2, whose rounding (eps l^4) exceeds that threshold.
+        bad = np.flatnonzero(~(2.0 * area_unit > _EPS16 * l2_unit.max(axis=1)))
         if len(bad):
             f = checked.F[bad[0]]
             raise E.TriangleInequalityError.listing(
                 "faces whose edge lengths violate the triangle inequality", bad,
                 detail=f"face {bad[0]} {f.tolist()} has opposite-edge lengths "
-                f"{np.sqrt(l2[bad[0]]).tolist()}")
-        d = self.__dict__
-        d["F"] = _frozen(checked.F)
-        d["_n_vertices"] = n_vertices
-        d["_incidence"] = inc
-        d["vertex_map"] = _frozen(checked.vertex_map)
-        d["flipped_faces"] = _frozen(checked.flipped_faces)
-        slot_table = getattr(checked, "slot_table", None)
-        if slot_table is not None:  # what TriMesh keeps to derive edge_faces from
-            d["_slot_table"] = _frozen(slot_table)
-        d["_edge_faces_local"] = (_frozen(checked.edge_faces), _frozen(checked.edge_local_index))
-        d["next_corner_ccw"] = _frozen(checked.next_corner)
-        d["local_edge_lengths_squared"] = _frozen(l2)
-        d["edge_lengths"] = _frozen(ell)
-        d["face_areas"] = _frozen(G.face_areas_from_lengths(l2))
-        for a in (inc.edges, inc.face_edges, inc.face_edge_signs, inc.edge_face_count,
-                  inc.slots_by_edge, inc.edge_offsets):
-            _frozen(a)
+                f"{local[bad[0]].tolist()}")
+        with np.errstate(over="ignore", under="ignore"):
+            l2 = np.ldexp(l2_unit, 2 * e)
+            areas = np.ldexp(area_unit, 2 * e[:, 0])
+        _raise_if_out_of_range(l2, areas)
+        _store(self, F=checked.F, _n_vertices=n_vertices, _incidence=inc,
+               vertex_map=checked.vertex_map, flipped_faces=checked.flipped_faces,
+               _edge_faces_local=(checked.edge_faces, checked.edge_local_index),
+               next_corner_ccw=checked.next_corner, local_edge_lengths_squared=l2,
+               edge_lengths=ell, face_areas=areas,
+               _slot_table=checked.slot_table)
 
     def __repr__(self) -> str:
         return "Intrinsic" + super().__repr__()
@@ -454,12 +543,15 @@ class IntrinsicTriMesh(TriMesh):
     def n_vertices(self) -> int:
         return self._n_vertices
 
-    @cached_property
+    @_cached
     def face_layouts(self) -> np.ndarray:
         """(nF, 3, 3): every face laid out on its own, isometrically, in the z = 0 plane
         (:func:`refimpl.geometry.face_layouts_from_lengths`): the input of per-face kernels
         that depend on corner positions only up to rigid motions."""
-        return _frozen(G.face_layouts_from_lengths(self.local_edge_lengths_squared))
+        l2 = self.local_edge_lengths_squared
+        e = np.frexp(np.sqrt(l2.max(axis=1)))[1]  # laid out at unit scale, as in __init__
+        return np.ldexp(G.face_layouts_from_lengths(np.ldexp(l2, -2 * e[:, None])),
+                        e[:, None, None])
 
     # Quantities that need an embedding: raise instead of answering.
     @property

@@ -84,16 +84,81 @@ def _as_face_array(F) -> np.ndarray:
     return np.array(F, dtype=np.int64, order="C", copy=True)
 
 
+_EPS16 = 16.0 * np.finfo(np.float64).eps
+# The range in which squared lengths and areas must lie: the operators' kernels form
+# products of two of them (|2t|^2 in the P1 kernels, l2 cot^2, ...), so each must stay within
+# the square root of the normal float64 range, with a factor 16 of headroom on the products.
+_TINY = float(np.sqrt(16.0 * np.finfo(np.float64).tiny))
+_HUGE = float(np.sqrt(np.finfo(np.float64).max / 16.0))
+# |2 t|^2 is a normal float64 (neither overflowed nor subnormal) exactly when |t| is in this
+# range; outside it the squares that face_metric compares cannot be trusted.
+_AREA_TRUSTED = tuple(0.5 * np.sqrt([np.finfo(np.float64).tiny, np.finfo(np.float64).max]))
+
+
 def zero_area_faces(area_vectors: np.ndarray, l2: np.ndarray) -> np.ndarray:
     """Faces whose doubled area |(p1-p0) x (p2-p0)| is at rounding level: below 16 eps times
     the squared longest edge. Needle triangles above rounding level are valid input (only
     badly conditioned) and are kept. (:func:`refimpl.geometry.face_metric` evaluates the same
-    test, with the same arithmetic, in its single pass; :func:`validate` uses that.)"""
+    test, with the same arithmetic, in its single pass.) The squares over- or underflow for
+    edge lengths beyond about 1e±77, where :func:`rescaled_face_metric` gives the answer
+    (:func:`validate` uses it there)."""
     a = area_vectors
     double_area2 = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
-    bound = 16.0 * np.finfo(np.float64).eps * np.maximum(np.maximum(l2[:, 0], l2[:, 1]),
-                                                         l2[:, 2])
+    bound = _EPS16 * np.maximum(np.maximum(l2[:, 0], l2[:, 1]), l2[:, 2])
     return np.flatnonzero(double_area2 <= bound * bound)
+
+
+def rescaled_face_metric(V: np.ndarray, F: np.ndarray):
+    """The zero-area test and the areas of faces ``F`` (k, 3), exact at any scale.
+
+    Returns ``(degenerate, areas)``, (k,) bool and (k,) float64. Each face's edge vectors
+    are multiplied by the power of two ``2^-e`` that brings its largest coordinate
+    difference into [1/2, 1), so no square over- or underflows; the test is then
+    :func:`zero_area_faces`'s |2t|^2 <= (16 eps max_k l2_k)^2, which is invariant under
+    scaling and, power-of-two scaling being exact, decides as the unscaled test does wherever
+    that one is free of over- and underflow. ``areas`` are scaled back by ``2^2e`` (inf or
+    0 where |t| itself is outside the float64 range)."""
+    P = np.take(V, F, axis=0)
+    d = np.concatenate([P[:, 2] - P[:, 1], P[:, 0] - P[:, 2], P[:, 1] - P[:, 0]], axis=1)
+    _, e = np.frexp(np.max(np.abs(d), axis=1))
+    ax, ay, az, bx, by, bz, cx, cy, cz = np.ldexp(d, -e[:, None]).T
+    # face_metric's arithmetic, operation for operation
+    la = ax * ax + ay * ay + az * az
+    lb = bx * bx + by * by + bz * bz
+    lc = cx * cx + cy * cy + cz * cz
+    nx = by * cz - bz * cy
+    ny = bz * cx - bx * cz
+    nz = bx * cy - by * cx
+    d2 = nx * nx + ny * ny + nz * nz
+    bound = _EPS16 * np.maximum(np.maximum(la, lb), lc)
+    with np.errstate(over="ignore", under="ignore"):
+        return d2 <= bound * bound, np.ldexp(0.5 * np.sqrt(d2), 2 * e)
+
+
+def out_of_range_faces(l2: np.ndarray, areas: np.ndarray, area_vectors=None) -> np.ndarray:
+    """Faces whose squared edge lengths ``l2`` (nF, 3) or areas (nF,) lie outside
+    [sqrt(16 tiny), sqrt(max / 16)] = [6.0e-154, 3.4e153] (tiny = 2.2e-308 the smallest
+    normal float64, max = 1.8e308), i.e. edge lengths outside about [2.4e-77, 5.8e76]: the
+    products of two such quantities that the operators form would overflow or lose relative
+    precision in the subnormal range. Also faces whose ``area_vectors`` (nF, 3), if given,
+    are not finite."""
+    ok = (l2 >= _TINY).all(axis=1) & (l2 <= _HUGE).all(axis=1)
+    ok &= (areas >= _TINY) & (areas <= _HUGE)
+    if area_vectors is not None:
+        ok &= np.isfinite(area_vectors).all(axis=1)
+    return np.flatnonzero(~ok)
+
+
+def _raise_if_out_of_range(l2: np.ndarray, areas: np.ndarray, area_vectors=None) -> None:
+    bad = out_of_range_faces(l2, areas, area_vectors)
+    if len(bad):
+        f = bad[0]
+        raise E.MeshScaleError.listing(
+            "faces whose squared edge lengths or area are outside the float64 range "
+            f"[{_TINY:.1e}, {_HUGE:.1e}]", bad,
+            detail=f"face {f} has squared edge lengths {l2[f].tolist()} and area {areas[f]}; "
+            "rescale the input (e.g. divide it by its longest edge length): every operator "
+            "is homogeneous in the unit of length")
 
 
 def duplicate_faces(F: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -147,7 +212,8 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
     an orientation repair), and reads the positions once (:func:`refimpl.geometry.face_metric`).
     """
     V = _as_vertex_array(V)
-    F = _as_face_array(F)
+    F_in = np.asarray(F)  # for messages: uint64 indices >= 2^63 wrap to negative in int64
+    F = _as_face_array(F_in)
     if len(V) == 0 or len(F) == 0:
         raise E.EmptyMeshError(f"empty mesh: {len(V)} vertices, {len(F)} faces")
     if not np.isfinite(V).all():
@@ -157,7 +223,7 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
         raise E.FaceIndexError.listing(
             f"faces with a vertex index outside [0, {len(V)})", bad,
-            detail=f"first offending row: {F[bad[0]].tolist()}",
+            detail=f"first offending row: {F_in[bad[0]].tolist()}",
         )
     bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
     if len(bad):
@@ -175,10 +241,18 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         V = V[used]
         F = vertex_map[F]
         degree = degree[used]
-    area_vectors, l2, areas, degenerate = G.face_metric(V, F)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        area_vectors, l2, areas, degenerate = G.face_metric(V, F)
+        # Where |2t|^2 over- or underflowed, the test and the area are redone on rescaled
+        # faces (at unit scale no face is, and this costs one comparison per face).
+        suspect = np.flatnonzero(degenerate | ~((areas >= _AREA_TRUSTED[0])
+                                                & (areas <= _AREA_TRUSTED[1])))
+        if len(suspect):
+            degenerate[suspect], areas[suspect] = rescaled_face_metric(V, F[suspect])
     if degenerate.any():
         raise E.ZeroAreaFaceError.listing("faces with zero area (collinear corners)",
                                           np.flatnonzero(degenerate))
+    _raise_if_out_of_range(l2, areas, area_vectors)
     inc = T.edge_incidence(F, len(V))
     bad = np.flatnonzero(inc.edge_face_count > 2)
     # Duplicate faces make their edges over-full, or (as an isolated two-face "pillow") leave
