@@ -1,15 +1,19 @@
-"""``TriMesh``: a validated, immutable triangle mesh with cached topology and geometry.
+"""Validated, immutable triangle meshes with cached topology and geometry.
 
-The class is a facade: every derived quantity is a cached property that calls a pure function
-of :mod:`refimpl.topology` (face array only) or :mod:`refimpl.geometry` (positions too), so the
-functions can be used and tested on their own. Arrays handed out are read-only; a changed mesh
-is a new ``TriMesh`` (see :meth:`TriMesh.with_vertices`), which is why no cache ever needs
-invalidating.
+:class:`MetricMesh` is the intrinsic part that every mesh has: faces, their topology
+(:mod:`refimpl.topology`) and a discrete metric (squared edge lengths and face areas, hence
+angles, cotangents, dual areas and angle defects, :mod:`refimpl.geometry`). Two classes
+complete it: :class:`TriMesh` adds vertex positions (and what needs them: normals, world
+frames), :class:`IntrinsicTriMesh` is given by its edge lengths. Each derived quantity is a
+cached property calling a pure function, so the functions can be used and tested on their
+own. Every array handed out is :func:`frozen`: it cannot be made writeable, so a changed mesh
+is a new mesh (see :meth:`MetricMesh.with_vertices`), and no cache ever needs invalidating.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from abc import ABCMeta
 from functools import cached_property
 from os import PathLike
 
@@ -18,9 +22,9 @@ import scipy.sparse as sps
 
 from . import geometry as G
 from . import topology as T
-from .validation import _EPS16, _raise_if_out_of_range, validate
+from .validation import validate, validate_lengths
 
-__all__ = ["TriMesh", "IntrinsicTriMesh"]
+__all__ = ["MetricMesh", "TriMesh", "IntrinsicTriMesh", "frozen"]
 
 
 def frozen(a) -> np.ndarray:
@@ -113,56 +117,40 @@ class _cached:
         return value
 
 
-class TriMesh:
-    """An oriented 2-manifold triangle mesh, possibly with boundary and several components.
+class MetricMesh(metaclass=ABCMeta):
+    """The intrinsic part of every mesh: an oriented 2-manifold triangle mesh (possibly with
+    boundary and several components) and a discrete metric, without vertex positions.
 
-    Parameters
-    ----------
-    V : (nV, 3) array_like of float
-        Vertex positions (copied to float64).
-    F : (nF, 3) array_like of int
-        Faces as vertex indices, counter-clockwise seen from outside (copied to int64).
-    repair_orientation : bool
-        If the mesh is orientable but some faces disagree with their neighbours, reverse the
-        smallest set of faces that makes it consistent (per component, the larger class keeps
-        its orientation) instead of raising. ``flipped_faces`` lists them.
-    remove_unreferenced : bool
-        Drop vertices used by no face instead of raising; ``vertex_map`` maps input vertex
-        indices to new ones (-1 for dropped vertices).
+    Not built directly: :class:`TriMesh` (positions) and :class:`IntrinsicTriMesh` (edge
+    lengths) are its two forms; every operator of the notes that depends on the metric only
+    accepts either.
 
-    Raises
-    ------
-    refimpl.MeshError
-        A subclass naming the defect and the offending elements (see :mod:`refimpl.errors`).
+    Attributes set by the constructors (validated, frozen)
+    -----------------------------------------------------
+    F : (nF, 3) int64
+        Faces, counter-clockwise seen from outside (after any orientation repair).
+    vertex_map : (n_input_vertices,) int64
+        New index of every input vertex, -1 for vertices dropped by ``remove_unreferenced``.
+    flipped_faces : (k,) int64
+        Faces reversed by ``repair_orientation`` (empty otherwise).
+    next_corner_ccw : (3 nF,) int64
+        :func:`refimpl.topology.corner_next_ccw`, computed by the manifold checks.
+    local_edge_lengths_squared : (nF, 3) float64
+        Squared length of the edge opposite corner k (length^2).
+    face_areas : (nF,) float64
+        |t| (length^2).
 
-    Notes
-    -----
-    Conventions are those of :mod:`refimpl.topology` (edges, local numbering, signs) and of
-    :mod:`refimpl.geometry`; chapter ``00_conventions`` explains them with pictures.
+    Everything else is a cached property (:class:`_cached`). Conventions are those of
+    :mod:`refimpl.topology` (edges, local numbering, signs) and of :mod:`refimpl.geometry`;
+    chapter ``00_conventions`` explains them with pictures.
     """
 
-    def __init__(self, V, F, *, repair_orientation: bool = False,
-                 remove_unreferenced: bool = False):
-        checked = validate(V, F, repair_orientation=repair_orientation,
-                           remove_unreferenced=remove_unreferenced)
-        _store(self, V=checked.V, F=checked.F, _incidence=checked.incidence,
-               vertex_map=checked.vertex_map, flipped_faces=checked.flipped_faces,
-               # by-products of validation, kept so that no cached property recomputes them
-               next_corner_ccw=checked.next_corner,
-               face_area_vectors=checked.face_area_vectors,
-               local_edge_lengths_squared=checked.local_edge_lengths_squared,
-               face_areas=checked.face_areas)
-
-    @classmethod
-    def from_file(cls, path: str | PathLike, **kwargs) -> "TriMesh":
-        """Read OBJ, OFF, PLY or STL (see :func:`refimpl.io.read_mesh`) and validate."""
-        from .io import read_mesh
-
-        V, F = read_mesh(path)
-        return cls(V, F, **kwargs)
-
     #: False for a mesh with vertex positions; True for :class:`IntrinsicTriMesh`.
-    is_intrinsic = False
+    is_intrinsic: bool
+
+    def __init__(self, *args, **kwargs):
+        raise TypeError("MetricMesh is the common base: build a TriMesh(V, F) or an "
+                        "IntrinsicTriMesh (TriMesh.from_lengths(F, lengths))")
 
     @classmethod
     def from_lengths(cls, F, lengths, *, n_vertices: int | None = None,
@@ -179,10 +167,10 @@ class TriMesh:
         return TriMesh(V, self.F)
 
     def __setattr__(self, name, value):
-        raise AttributeError(f"TriMesh is immutable; cannot set {name!r}")
+        raise AttributeError(f"{type(self).__name__} is immutable; cannot set {name!r}")
 
     def __delattr__(self, name):
-        raise AttributeError(f"TriMesh is immutable; cannot delete {name!r}")
+        raise AttributeError(f"{type(self).__name__} is immutable; cannot delete {name!r}")
 
     def __copy__(self):
         return self
@@ -195,14 +183,20 @@ class TriMesh:
         _store(self, **state)
 
     def __repr__(self) -> str:
-        return (f"TriMesh(nV={self.n_vertices}, nE={self.n_edges}, nF={self.n_faces}, "
-                f"chi={self.euler_characteristic}, genus={self.genus}, "
+        return (f"{type(self).__name__}(nV={self.n_vertices}, nE={self.n_edges}, "
+                f"nF={self.n_faces}, chi={self.euler_characteristic}, genus={self.genus}, "
                 f"boundary_loops={self.n_boundary_loops}, components={self.n_components})")
+
+    def _store_faces(self, faces, **values) -> None:
+        """Store a :class:`refimpl.validation.ValidatedFaces` and further fields."""
+        _store(self, F=faces.F, _n_vertices=faces.n_vertices, _incidence=faces.incidence,
+               vertex_map=faces.vertex_map, flipped_faces=faces.flipped_faces,
+               next_corner_ccw=faces.next_corner, **values)
 
     # ---------------------------------------------------------------- sizes
     @property
     def n_vertices(self) -> int:
-        return len(self.V)
+        return self._n_vertices
 
     @property
     def n_faces(self) -> int:
@@ -246,8 +240,7 @@ class TriMesh:
 
     @_cached
     def _edge_faces_local(self):
-        faces, local = T.edge_faces_table(self._slot_table)
-        return faces, local
+        return T.edge_faces_table(self._slot_table)
 
     @_cached
     def _vertex_pattern(self):
@@ -279,8 +272,7 @@ class TriMesh:
 
     @_cached
     def _components(self):
-        n, label = T.face_adjacency_components(self._incidence)
-        return n, label
+        return T.face_adjacency_components(self._incidence)
 
     @property
     def n_components(self) -> int:
@@ -318,7 +310,7 @@ class TriMesh:
         """(n_components,) int64: number of boundary loops of every component."""
         firsts = np.array([loop[0] for loop in self.boundary_loops], dtype=np.int64)
         return np.bincount(self.vertex_components[firsts],
-                                   minlength=self.n_components).astype(np.int64)
+                           minlength=self.n_components).astype(np.int64)
 
     @_cached
     def component_genus(self) -> np.ndarray:
@@ -357,35 +349,11 @@ class TriMesh:
         o = self.one_ring_offsets
         return self.one_ring_vertices[o[v]:o[v + 1]]
 
-    # ---------------------------------------------------------------- geometry
-    # Set by the constructor from validation (geometry.face_metric): face_area_vectors (nF, 3)
-    # = (p1-p0) x (p2-p0), local_edge_lengths_squared (nF, 3), squared length of the edge
-    # opposite corner k, and face_areas (nF,) (the property below is never reached then).
-    @_cached
-    def edge_vectors(self) -> np.ndarray:
-        """(nE, 3): p_j - p_i for edge (i, j)."""
-        return self.V[self.edges[:, 1]] - self.V[self.edges[:, 0]]
-
-    @_cached
-    def edge_lengths(self) -> np.ndarray:
-        """(nE,): |e|."""
-        return np.linalg.norm(self.edge_vectors, axis=1)
-
+    # ---------------------------------------------------------------- metric
     @_cached
     def mean_edge_length(self) -> float:
         """Mean edge length, the mesh size h reported by refinement families."""
         return float(self.edge_lengths.mean())
-
-    @_cached
-    def face_areas(self) -> np.ndarray:
-        """(nF,): |t|."""
-        return 0.5 * np.sqrt(np.einsum("fi,fi->f", self.face_area_vectors,
-                                               self.face_area_vectors))
-
-    @_cached
-    def face_normals(self) -> np.ndarray:
-        """(nF, 3): unit normals (outward for CCW faces)."""
-        return self.face_area_vectors / (2.0 * self.face_areas[:, None])
 
     @_cached
     def corner_angles(self) -> np.ndarray:
@@ -398,11 +366,6 @@ class TriMesh:
         return G.cotangents_from(self.local_edge_lengths_squared, self.face_areas)
 
     @_cached
-    def vertex_normals(self) -> np.ndarray:
-        """(nV, 3): unit, angle-weighted vertex normals."""
-        return G.vertex_normals(self.V, self.F, self.corner_angles, self.face_normals)
-
-    @_cached
     def barycentric_areas(self) -> np.ndarray:
         """(nV,): one third of the one-ring area (the notes' a_i)."""
         return G.barycentric_areas(self.F, self.face_areas, self.n_vertices)
@@ -410,13 +373,98 @@ class TriMesh:
     @_cached
     def voronoi_areas(self) -> np.ndarray:
         """(nV,): signed circumcentric dual areas (DEC star0); negative possible if obtuse."""
-        return G.voronoi_areas(self.F, self.local_edge_lengths_squared,
-                                       self.cotangents, self.n_vertices)
+        return G.voronoi_areas(self.F, self.local_edge_lengths_squared, self.cotangents,
+                               self.n_vertices)
 
     @_cached
     def angle_defects(self) -> np.ndarray:
         """(nV,): 2 pi - sum(theta) inside, pi - sum(theta) on the boundary; sums to 2 pi chi."""
         return G.angle_defects(self.F, self.corner_angles, self.is_boundary_vertex)
+
+    @_cached
+    def face_layouts(self) -> np.ndarray:
+        """(nF, 3, 3): every face laid out on its own, isometrically, in the z = 0 plane
+        (:func:`refimpl.geometry.face_layouts_from_lengths`): the input of per-face kernels
+        that depend on corner positions only up to rigid motions."""
+        l2 = self.local_edge_lengths_squared
+        e = np.frexp(np.sqrt(l2.max(axis=1)))[1]  # laid out at unit scale: no overflow
+        return np.ldexp(G.face_layouts_from_lengths(np.ldexp(l2, -2 * e[:, None])),
+                        e[:, None, None])
+
+
+class TriMesh(MetricMesh):
+    """A triangle mesh with vertex positions: a :class:`MetricMesh` whose metric is induced
+    by the positions, plus the quantities that need them (edge vectors, normals, world
+    tangent frames).
+
+    Parameters
+    ----------
+    V : (nV, 3) array_like of float
+        Vertex positions (copied to float64).
+    F : (nF, 3) array_like of int
+        Faces as vertex indices, counter-clockwise seen from outside (copied to int64).
+    repair_orientation : bool
+        If the mesh is orientable but some faces disagree with their neighbours, reverse the
+        smallest set of faces that makes it consistent (per component, the larger class keeps
+        its orientation) instead of raising. ``flipped_faces`` lists them.
+    remove_unreferenced : bool
+        Drop vertices used by no face instead of raising; ``vertex_map`` maps input vertex
+        indices to new ones (-1 for dropped vertices).
+
+    Raises
+    ------
+    refimpl.MeshError
+        A subclass naming the defect and the offending elements (see :mod:`refimpl.errors`
+        and :func:`refimpl.validation.validate` for the order of the checks).
+
+    Notes
+    -----
+    Besides the attributes of :class:`MetricMesh`, the constructor sets ``V`` (nV, 3) and
+    ``face_area_vectors`` (nF, 3) = (p1-p0) x (p2-p0) = 2 |t| n, both from validation
+    (:func:`refimpl.geometry.face_metric`). :class:`IntrinsicTriMesh` is registered as a
+    virtual subclass, so ``isinstance(m, TriMesh)`` holds for every mesh refimpl builds, as
+    it did when the intrinsic class inherited from this one; it inherits nothing from it.
+    """
+
+    is_intrinsic = False
+
+    def __init__(self, V, F, *, repair_orientation: bool = False,
+                 remove_unreferenced: bool = False):
+        checked = validate(V, F, repair_orientation=repair_orientation,
+                           remove_unreferenced=remove_unreferenced)
+        self._store_faces(checked.faces, V=checked.V,
+                          face_area_vectors=checked.face_area_vectors,
+                          local_edge_lengths_squared=checked.local_edge_lengths_squared,
+                          face_areas=checked.face_areas)
+
+    @classmethod
+    def from_file(cls, path: str | PathLike, **kwargs) -> "TriMesh":
+        """Read OBJ, OFF, PLY or STL (see :func:`refimpl.io.read_mesh`) and validate."""
+        from .io import read_mesh
+
+        V, F = read_mesh(path)
+        return cls(V, F, **kwargs)
+
+    # ---------------------------------------------------------------- embedding
+    @_cached
+    def edge_vectors(self) -> np.ndarray:
+        """(nE, 3): p_j - p_i for edge (i, j)."""
+        return self.V[self.edges[:, 1]] - self.V[self.edges[:, 0]]
+
+    @_cached
+    def edge_lengths(self) -> np.ndarray:
+        """(nE,): |e|."""
+        return np.linalg.norm(self.edge_vectors, axis=1)
+
+    @_cached
+    def face_normals(self) -> np.ndarray:
+        """(nF, 3): unit normals (outward for CCW faces)."""
+        return self.face_area_vectors / (2.0 * self.face_areas[:, None])
+
+    @_cached
+    def vertex_normals(self) -> np.ndarray:
+        """(nV, 3): unit, angle-weighted vertex normals."""
+        return G.vertex_normals(self.V, self.F, self.corner_angles, self.face_normals)
 
     @_cached
     def face_frames(self) -> np.ndarray:
@@ -428,27 +476,37 @@ class TriMesh:
         """(nV, 2, 3): (e1, e2) per vertex, e1 along the first one-ring edge projected onto
         the tangent plane of ``vertex_normals``, e2 = n x e1."""
         return G.vertex_frames(self.V, self.vertex_normals, self.one_ring_offsets,
-                                       self.one_ring_vertices)
+                               self.one_ring_vertices)
 
 
-def _moment_curve(n: int) -> np.ndarray:
-    """(n, 3) points (t, t^2, t^3), t = 0..1 evenly: no three distinct points of the moment
-    curve are collinear, so every face of any face array on them has positive area."""
-    t = np.linspace(0.0, 1.0, n)
-    return np.stack([t, t * t, t * t * t], axis=1)
+
+class _NeedsEmbedding:
+    """Class attribute of :class:`IntrinsicTriMesh` for a quantity that needs vertex
+    positions: reading it raises :class:`refimpl.errors.IntrinsicMeshError` naming it. (A
+    plain missing attribute would give an AttributeError that says nothing about why.)"""
+
+    def __init__(self, what: str):
+        self.what = what
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        from .errors import IntrinsicMeshError
+
+        raise IntrinsicMeshError(self.what)
 
 
-class IntrinsicTriMesh(TriMesh):
+class IntrinsicTriMesh(MetricMesh):
     """A triangle mesh given by its connectivity and edge lengths only (a discrete metric, no
     embedding): built by :meth:`TriMesh.from_lengths`.
 
     A flat torus, for instance, has no simple isometric polyhedral embedding in R^3, but its
     metric is a list of edge lengths (:func:`refimpl.families.flat_torus`). Every quantity of
-    the notes that depends on the metric alone is available and computed from the lengths by
-    the ``*_from_lengths`` functions of :mod:`refimpl.geometry`: edge lengths (as given), face
-    areas (Heron), corner angles, cotangents, barycentric and circumcentric dual areas, angle
-    defects, hence the cotan Laplacian (notes Part I Eq. 11), the mass matrices and the DEC
-    operators (Part II Sec. 3). All combinatorial attributes are those of :class:`TriMesh`.
+    the notes that depends on the metric alone is available (:class:`MetricMesh`) and computed
+    from the lengths by the ``*_from_lengths`` functions of :mod:`refimpl.geometry`: edge
+    lengths (as given), face areas (Heron), corner angles, cotangents, barycentric and
+    circumcentric dual areas, angle defects, hence the cotan Laplacian (notes Part I
+    Eq. 11), the mass matrices and the DEC operators (Part II Sec. 3).
 
     Quantities that need positions in R^3 -- ``V``, ``edge_vectors``, ``face_area_vectors``,
     ``face_normals``, ``vertex_normals``, ``face_frames``, ``vertex_frames`` and everything
@@ -471,119 +529,34 @@ class IntrinsicTriMesh(TriMesh):
     Raises
     ------
     refimpl.MeshError
-        The combinatorial checks of :func:`refimpl.validation.validate` (run unchanged on
-        auxiliary positions on the moment curve, where no face is degenerate, so only the
-        combinatorial defects can be reported: indices, repeated vertices, duplicates,
-        non-manifold edges and vertices, orientation, unreferenced vertices);
+        The checks of :func:`refimpl.validation.validate_lengths`: the combinatorial ones
+        of :class:`TriMesh` (indices, repeated vertices, unreferenced vertices, duplicates,
+        non-manifold edges and vertices, orientation), then
         :class:`~refimpl.errors.ArrayShapeError` or :class:`~refimpl.errors.EdgeLengthError`
-        for lengths of the wrong shape, non-finite or <= 0;
+        for lengths of the wrong shape, non-finite or <= 0,
         :class:`~refimpl.errors.TriangleInequalityError` naming the faces whose lengths
-        violate the triangle inequality or attain it up to rounding (same threshold as the
-        zero-area check of embedded meshes).
+        violate the triangle inequality or attain it up to rounding (the threshold of the
+        zero-area check of embedded meshes), :class:`~refimpl.errors.MeshScaleError` for
+        lengths beyond the float64 range of the operators.
     """
 
     is_intrinsic = True
 
     def __init__(self, F, lengths, *, n_vertices: int | None = None,
                  repair_orientation: bool = False):
-        from . import errors as E
+        checked = validate_lengths(F, lengths, n_vertices=n_vertices,
+                                   repair_orientation=repair_orientation)
+        self._store_faces(checked.faces, edge_lengths=checked.edge_lengths,
+                          local_edge_lengths_squared=checked.local_edge_lengths_squared,
+                          face_areas=checked.face_areas)
 
-        F_in = np.asarray(F)
-        if n_vertices is None:
-            n_vertices = (int(F_in.max()) + 1 if F_in.size and F_in.dtype.kind in "iu"
-                          else 0)
-        n_vertices = int(n_vertices)
-        checked = validate(_moment_curve(n_vertices), F_in,
-                           repair_orientation=repair_orientation)
-        inc = checked.incidence
-        n_e = len(inc.edges)
-        ell = np.asarray(lengths)
-        if ell.shape != (n_e,) or ell.dtype.kind not in "fiu":
-            raise E.ArrayShapeError(
-                f"lengths must be a real ({n_e},) array, one per canonical edge of F; got "
-                f"shape {ell.shape}, dtype {ell.dtype}")
-        ell = np.array(ell, dtype=np.float64)
-        bad = np.flatnonzero(~(np.isfinite(ell) & (ell > 0)))
-        if len(bad):
-            raise E.EdgeLengthError.listing(
-                "edges whose length is not finite and positive", inc.edges[bad],
-                detail=f"edge {tuple(inc.edges[bad[0]].tolist())} has length {ell[bad[0]]}")
-        # Each face is scaled by the power of two 2^-e that brings its longest edge into
-        # [1/2, 1): Heron's formula then neither over- nor underflows at any scale and (the
-        # scaling being exact) agrees bitwise with the unscaled one wherever that does not.
-        local = ell[inc.face_edges]
-        e = np.frexp(local.max(axis=1))[1][:, None]
-        l2_unit = np.ldexp(local, -e) ** 2
-        area_unit = G.face_areas_from_lengths(l2_unit)
-        # The zero-area test of embedded meshes, |2t| <= 16 eps max l^2, on Kahan's Heron
-        # area (0 when the triangle inequality fails); accurate to a few ulps, unlike the
-        # squared-length form of 16 A^2, whose rounding (eps l^4) exceeds that threshold.
-        bad = np.flatnonzero(~(2.0 * area_unit > _EPS16 * l2_unit.max(axis=1)))
-        if len(bad):
-            f = checked.F[bad[0]]
-            raise E.TriangleInequalityError.listing(
-                "faces whose edge lengths violate the triangle inequality", bad,
-                detail=f"face {bad[0]} {f.tolist()} has opposite-edge lengths "
-                f"{local[bad[0]].tolist()}")
-        with np.errstate(over="ignore", under="ignore"):
-            l2 = np.ldexp(l2_unit, 2 * e)
-            areas = np.ldexp(area_unit, 2 * e[:, 0])
-        _raise_if_out_of_range(l2, areas)
-        _store(self, F=checked.F, _n_vertices=n_vertices, _incidence=inc,
-               vertex_map=checked.vertex_map, flipped_faces=checked.flipped_faces,
-               _edge_faces_local=(checked.edge_faces, checked.edge_local_index),
-               next_corner_ccw=checked.next_corner, local_edge_lengths_squared=l2,
-               edge_lengths=ell, face_areas=areas,
-               _slot_table=checked.slot_table)
-
-    def __repr__(self) -> str:
-        return "Intrinsic" + super().__repr__()
-
-    @property
-    def n_vertices(self) -> int:
-        return self._n_vertices
-
-    @_cached
-    def face_layouts(self) -> np.ndarray:
-        """(nF, 3, 3): every face laid out on its own, isometrically, in the z = 0 plane
-        (:func:`refimpl.geometry.face_layouts_from_lengths`): the input of per-face kernels
-        that depend on corner positions only up to rigid motions."""
-        l2 = self.local_edge_lengths_squared
-        e = np.frexp(np.sqrt(l2.max(axis=1)))[1]  # laid out at unit scale, as in __init__
-        return np.ldexp(G.face_layouts_from_lengths(np.ldexp(l2, -2 * e[:, None])),
-                        e[:, None, None])
-
-    # Quantities that need an embedding: raise instead of answering.
-    @property
-    def V(self):
-        raise _no_embedding("V (vertex positions)")
-
-    @property
-    def edge_vectors(self):
-        raise _no_embedding("edge_vectors")
-
-    @property
-    def face_area_vectors(self):
-        raise _no_embedding("face_area_vectors")
-
-    @property
-    def face_normals(self):
-        raise _no_embedding("face_normals")
-
-    @property
-    def vertex_normals(self):
-        raise _no_embedding("vertex_normals")
-
-    @property
-    def face_frames(self):
-        raise _no_embedding("face_frames (world-space tangent frames)")
-
-    @property
-    def vertex_frames(self):
-        raise _no_embedding("vertex_frames (world-space tangent frames)")
+    V = _NeedsEmbedding("V (vertex positions)")
+    edge_vectors = _NeedsEmbedding("edge_vectors")
+    face_area_vectors = _NeedsEmbedding("face_area_vectors")
+    face_normals = _NeedsEmbedding("face_normals")
+    vertex_normals = _NeedsEmbedding("vertex_normals")
+    face_frames = _NeedsEmbedding("face_frames (world-space tangent frames)")
+    vertex_frames = _NeedsEmbedding("vertex_frames (world-space tangent frames)")
 
 
-def _no_embedding(what: str):
-    from .errors import IntrinsicMeshError
-
-    return IntrinsicMeshError(what)
+TriMesh.register(IntrinsicTriMesh)

@@ -9,7 +9,6 @@ edge, a non-manifold edge before an orientation problem).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -17,48 +16,56 @@ from . import errors as E
 from . import geometry as G
 from . import topology as T
 
-__all__ = ["ValidatedArrays", "validate"]
+__all__ = ["ValidatedFaces", "ValidatedArrays", "ValidatedLengths", "validate",
+           "validate_lengths"]
 
 
 @dataclass(frozen=True)
-class ValidatedArrays:
-    """Result of :func:`validate`.
+class ValidatedFaces:
+    """Result of the combinatorial checks, shared by both entry points.
 
-    ``vertex_map`` (n_input_vertices,): new index of every input vertex, -1 for removed ones
-    (identity unless ``remove_unreferenced``). ``flipped_faces``: indices of faces whose
-    orientation ``repair_orientation`` reversed (empty otherwise). The remaining arrays are
-    by-products of the checks that the mesh keeps instead of recomputing: ``next_corner``
-    (3 nF,), ``face_area_vectors``, ``local_edge_lengths_squared`` (nF, 3) and ``face_areas``
-    (nF,) from :func:`refimpl.geometry.face_metric`. ``slot_table`` (nE, 2) from
-    :func:`refimpl.topology.edge_slot_table`, ``edge_faces`` and ``edge_local_index`` (nE, 2)
-    are derived from ``incidence`` on first access (validation itself needs none of them).
+    ``F`` (nF, 3) int64, possibly with faces reversed by ``repair_orientation`` (their
+    indices in ``flipped_faces``) and renumbered by ``remove_unreferenced`` (``vertex_map``
+    (n_input_vertices,): the new index of every input vertex, -1 for removed ones; identity
+    otherwise); ``n_vertices``; ``incidence`` (:class:`refimpl.topology.EdgeIncidence` of
+    ``F``) and ``next_corner`` (3 nF,) (:func:`refimpl.topology.corner_next_ccw`), which the
+    checks compute and the mesh keeps.
     """
 
-    V: np.ndarray
     F: np.ndarray
+    n_vertices: int
     incidence: T.EdgeIncidence
     vertex_map: np.ndarray
     flipped_faces: np.ndarray
     next_corner: np.ndarray
+
+
+@dataclass(frozen=True)
+class ValidatedArrays:
+    """Result of :func:`validate`: the combinatorial result ``faces``
+    (:class:`ValidatedFaces`), the positions ``V`` (nV, 3) (compacted like ``faces.F``) and
+    the face metric that the zero-area check computes (:func:`refimpl.geometry.face_metric`,
+    oriented like ``faces.F``): ``face_area_vectors`` (nF, 3), ``local_edge_lengths_squared``
+    (nF, 3), ``face_areas`` (nF,)."""
+
+    faces: ValidatedFaces
+    V: np.ndarray
     face_area_vectors: np.ndarray
     local_edge_lengths_squared: np.ndarray
     face_areas: np.ndarray
 
-    @cached_property
-    def slot_table(self) -> np.ndarray:
-        return T.edge_slot_table(self.incidence)[0]
 
-    @cached_property
-    def _edge_faces_local(self):
-        return T.edge_faces_table(self.slot_table)
+@dataclass(frozen=True)
+class ValidatedLengths:
+    """Result of :func:`validate_lengths`: the combinatorial result ``faces``
+    (:class:`ValidatedFaces`), the ``edge_lengths`` (nE,) float64 as given, and from them
+    ``local_edge_lengths_squared`` (nF, 3) and ``face_areas`` (nF,) (Kahan's Heron,
+    :func:`refimpl.geometry.face_areas_from_lengths`)."""
 
-    @property
-    def edge_faces(self) -> np.ndarray:
-        return self._edge_faces_local[0]
-
-    @property
-    def edge_local_index(self) -> np.ndarray:
-        return self._edge_faces_local[1]
+    faces: ValidatedFaces
+    edge_lengths: np.ndarray
+    local_edge_lengths_squared: np.ndarray
+    face_areas: np.ndarray
 
 
 def _as_vertex_array(V) -> np.ndarray:
@@ -201,15 +208,17 @@ def _raise_if_duplicates(F: np.ndarray, n_vertices: int) -> None:
         )
 
 
-def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: bool = False):
+def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: bool = False
+             ) -> ValidatedArrays:
     """Check ``V``, ``F`` and return :class:`ValidatedArrays`, or raise a MeshError subclass.
 
     Order of the checks (the first failing one raises): shape and dtype, empty mesh,
     non-finite coordinates, index range, repeated vertex in a face, unreferenced vertices,
-    zero-area faces, then on the sorted half-edges: duplicate faces, non-manifold edges,
-    non-orientable or inconsistently oriented components, pinched vertices. The whole run
-    sorts the 3 nF half-edge keys once (:func:`refimpl.topology.edge_incidence`; twice after
-    an orientation repair), and reads the positions once (:func:`refimpl.geometry.face_metric`).
+    zero-area faces, metric out of the float64 range, then on the sorted half-edges:
+    duplicate faces, non-manifold edges, non-orientable or inconsistently oriented
+    components, pinched vertices. The whole run sorts the 3 nF half-edge keys once
+    (:func:`refimpl.topology.edge_incidence`; twice after an orientation repair), and reads
+    the positions once (:func:`refimpl.geometry.face_metric`).
     """
     V = _as_vertex_array(V)
     F_in = np.asarray(F)  # for messages: uint64 indices >= 2^63 wrap to negative in int64
@@ -219,15 +228,7 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
     if not np.isfinite(V).all():
         bad = np.flatnonzero(~np.isfinite(V).all(axis=1))
         raise E.NonFiniteVertexError.listing("vertices with NaN or infinite coordinates", bad)
-    if F.min() < 0 or F.max() >= len(V):
-        bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
-        raise E.FaceIndexError.listing(
-            f"faces with a vertex index outside [0, {len(V)})", bad,
-            detail=f"first offending row: {F_in[bad[0]].tolist()}",
-        )
-    bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
-    if len(bad):
-        raise E.RepeatedVertexFaceError.listing("faces that repeat a vertex", bad)
+    _check_indices(F, F_in, len(V))
     degree = np.bincount(F.ravel(), minlength=len(V))
     vertex_map = np.arange(len(V))
     if not degree.all():
@@ -253,13 +254,114 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
         raise E.ZeroAreaFaceError.listing("faces with zero area (collinear corners)",
                                           np.flatnonzero(degenerate))
     _raise_if_out_of_range(l2, areas, area_vectors)
-    inc = T.edge_incidence(F, len(V))
+    faces = _check_combinatorics(F, len(V), degree, vertex_map, repair_orientation)
+    flipped = faces.flipped_faces
+    if len(flipped):
+        area_vectors[flipped] *= -1.0
+        l2[flipped] = l2[flipped][:, [0, 2, 1]]
+    return ValidatedArrays(faces, V, area_vectors, l2, areas)
+
+
+def validate_lengths(F, lengths, *, n_vertices: int | None = None,
+                     repair_orientation: bool = False) -> ValidatedLengths:
+    """Check faces ``F`` and one length per canonical edge; return :class:`ValidatedLengths`
+    or raise a MeshError subclass (the input of :class:`refimpl.mesh.IntrinsicTriMesh`).
+
+    Order of the checks: shape and dtype of ``F``, empty mesh, index range, repeated vertex,
+    unreferenced vertices, then the combinatorial checks of :func:`validate` (duplicates,
+    non-manifold edges, orientation, pinched vertices), then the lengths: shape (one per
+    canonical edge, in the order of ``incidence.edges``), finite and positive, the
+    triangle inequality (with the zero-area threshold of :func:`validate`) and the float64
+    range. Nothing is computed from positions, and no position is made up.
+    """
+    F_in = np.asarray(F)
+    F = _as_face_array(F_in)
+    if n_vertices is None:
+        n_vertices = max(int(F.max()) + 1, 1) if F.size else 0
+    n_vertices = int(n_vertices)
+    if n_vertices < 0:
+        raise E.ArrayShapeError(f"n_vertices must be >= 0; got {n_vertices}")
+    if n_vertices == 0 or len(F) == 0:
+        raise E.EmptyMeshError(f"empty mesh: {n_vertices} vertices, {len(F)} faces")
+    _check_indices(F, F_in, n_vertices)
+    if n_vertices > F.size:  # some vertex is unused; do not allocate per claimed vertex
+        used = np.unique(F)
+        first = np.setdiff1d(np.arange(len(used) + _SHOW_UNUSED), used)[:_SHOW_UNUSED]
+        raise E.UnreferencedVertexError(
+            f"{n_vertices - len(used)} vertices referenced by no face: vertices "
+            f"{', '.join(map(str, first.tolist()))}, ... . Every vertex 0..n_vertices-1 must "
+            f"be used by a face; {len(used)} of the {n_vertices} are", first)
+    degree = np.bincount(F.ravel(), minlength=n_vertices)
+    if not degree.all():
+        raise E.UnreferencedVertexError.listing(
+            "vertices referenced by no face", np.flatnonzero(degree == 0),
+            detail="every vertex 0..n_vertices-1 must be used by a face (renumber, or pass "
+            "n_vertices)")
+    faces = _check_combinatorics(F, n_vertices, degree, np.arange(n_vertices),
+                                 repair_orientation)
+    inc = faces.incidence
+    n_e = len(inc.edges)
+    ell = np.asarray(lengths)
+    if ell.shape != (n_e,) or ell.dtype.kind not in "fiu":
+        raise E.ArrayShapeError(
+            f"lengths must be a real ({n_e},) array, one per canonical edge of F; got "
+            f"shape {ell.shape}, dtype {ell.dtype}")
+    ell = np.array(ell, dtype=np.float64)
+    bad = np.flatnonzero(~(np.isfinite(ell) & (ell > 0)))
+    if len(bad):
+        raise E.EdgeLengthError.listing(
+            "edges whose length is not finite and positive", inc.edges[bad],
+            detail=f"edge {tuple(inc.edges[bad[0]].tolist())} has length {ell[bad[0]]}")
+    # Each face is scaled by the power of two 2^-e that brings its longest edge into
+    # [1/2, 1): Heron's formula then neither over- nor underflows at any scale and (the
+    # scaling being exact) agrees bitwise with the unscaled one wherever that does not.
+    local = ell[inc.face_edges]
+    e = np.frexp(local.max(axis=1))[1][:, None]
+    l2_unit = np.ldexp(local, -e) ** 2
+    area_unit = G.face_areas_from_lengths(l2_unit)
+    # The zero-area test of embedded meshes, |2t| <= 16 eps max l^2, on Kahan's Heron area
+    # (0 when the triangle inequality fails): accurate to a few ulps, unlike the
+    # squared-length form of 16 A^2, whose rounding (eps l^4) exceeds that threshold.
+    bad = np.flatnonzero(~(2.0 * area_unit > _EPS16 * l2_unit.max(axis=1)))
+    if len(bad):
+        raise E.TriangleInequalityError.listing(
+            "faces whose edge lengths violate the triangle inequality", bad,
+            detail=f"face {bad[0]} {faces.F[bad[0]].tolist()} has opposite-edge lengths "
+            f"{local[bad[0]].tolist()}")
+    with np.errstate(over="ignore", under="ignore"):
+        l2 = np.ldexp(l2_unit, 2 * e)
+        areas = np.ldexp(area_unit, 2 * e[:, 0])
+    _raise_if_out_of_range(l2, areas)
+    return ValidatedLengths(faces, ell, l2, areas)
+
+
+_SHOW_UNUSED = 8
+
+
+def _check_indices(F: np.ndarray, F_in: np.ndarray, n_vertices: int) -> None:
+    """Index range and repeated vertices (``F_in``: the caller's array, for the message)."""
+    if F.min() < 0 or F.max() >= n_vertices:
+        bad = np.flatnonzero(((F < 0) | (F >= n_vertices)).any(axis=1))
+        raise E.FaceIndexError.listing(
+            f"faces with a vertex index outside [0, {n_vertices})", bad,
+            detail=f"first offending row: {F_in[bad[0]].tolist()}",
+        )
+    bad = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]))
+    if len(bad):
+        raise E.RepeatedVertexFaceError.listing("faces that repeat a vertex", bad)
+
+
+def _check_combinatorics(F: np.ndarray, n_vertices: int, degree: np.ndarray,
+                         vertex_map: np.ndarray, repair_orientation: bool) -> ValidatedFaces:
+    """Duplicate faces, non-manifold edges, orientation (repaired if asked), pinched
+    vertices, on faces whose indices are in range and that use every vertex."""
+    inc = T.edge_incidence(F, n_vertices)
     bad = np.flatnonzero(inc.edge_face_count > 2)
     # Duplicate faces make their edges over-full, or (as an isolated two-face "pillow") leave
     # both faces sharing all three edges with each other; only then is the sort-based check
     # run, so that duplicates are reported as such and not as non-manifold edges.
     if len(bad):
-        _raise_if_duplicates(F, len(V))
+        _raise_if_duplicates(F, n_vertices)
         raise E.NonManifoldEdgeError.listing(
             "edges shared by more than two faces", _original(inc.edges[bad], vertex_map),
             detail=f"edge {tuple(_original(inc.edges[bad[0]], vertex_map).tolist())} has "
@@ -269,7 +371,7 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
     wrong_way = T.wrong_way_edges(inc)
     if len(wrong_way):
         if _has_pillow(inc):
-            _raise_if_duplicates(F, len(V))
+            _raise_if_duplicates(F, n_vertices)
         non_orientable, flip = T.orientation_double_cover(inc)
         if len(non_orientable):
             raise E.NonOrientableError.listing(
@@ -288,22 +390,19 @@ def validate(V, F, *, repair_orientation: bool = False, remove_unreferenced: boo
             raise err
         F = F.copy()
         F[flipped] = F[flipped][:, [0, 2, 1]]
-        area_vectors[flipped] *= -1.0
-        l2[flipped] = l2[flipped][:, [0, 2, 1]]
-        inc = T.edge_incidence(F, len(V))
+        inc = T.edge_incidence(F, n_vertices)
         next_corner = T.corner_next_ccw(inc)
     else:
         next_corner, pillow = T.corner_next_and_pillows(inc)
         if pillow:
-            _raise_if_duplicates(F, len(V))
-    bad = T.pinched_vertices(F, next_corner, len(V), degree=degree)
+            _raise_if_duplicates(F, n_vertices)
+    bad = T.pinched_vertices(F, next_corner, n_vertices, degree=degree)
     if len(bad):
         raise E.NonManifoldVertexError.listing(
             "non-manifold (pinched) vertices whose faces form several fans",
             _original(bad, vertex_map),
         )
-    return ValidatedArrays(V, F, inc, vertex_map, flipped, next_corner,
-                           area_vectors, l2, areas)
+    return ValidatedFaces(F, n_vertices, inc, vertex_map, flipped, next_corner)
 
 
 def _original(new_indices: np.ndarray, vertex_map: np.ndarray) -> np.ndarray:

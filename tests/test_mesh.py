@@ -17,7 +17,7 @@ import refimpl
 from refimpl import TriMesh, families, scalar
 from refimpl.errors import (FaceIndexError, IntrinsicMeshError, MeshScaleError,
                             TriangleInequalityError, ZeroAreaFaceError)
-from refimpl.mesh import IntrinsicTriMesh, frozen
+from refimpl.mesh import IntrinsicTriMesh, MetricMesh, frozen
 from refimpl.validation import rescaled_face_metric, zero_area_faces
 
 EPS = np.finfo(np.float64).eps
@@ -374,7 +374,71 @@ def test_uint64_index_message_shows_the_callers_value(big):
     assert info.value.indices.tolist() == [1]
 
 
-def test_intrinsic_mesh_is_a_trimesh():
+# --------------------------------------------------------------------------- mesh model
+def test_class_relations():
+    """MetricMesh is the base of both; the intrinsic class inherits nothing from TriMesh but
+    is registered with it, so isinstance(m, TriMesh) still holds for every mesh."""
+    t, m = families.flat_torus(3), families.icosphere(0)
+    assert isinstance(t, IntrinsicTriMesh) and t.is_intrinsic and isinstance(t, MetricMesh)
+    assert isinstance(m, TriMesh) and not m.is_intrinsic and isinstance(m, MetricMesh)
+    assert isinstance(t, TriMesh) and issubclass(IntrinsicTriMesh, TriMesh)
+    assert TriMesh not in IntrinsicTriMesh.__mro__
+    assert not isinstance(m, IntrinsicTriMesh)
+    with pytest.raises(TypeError, match="common base"):
+        MetricMesh()
+    assert type(TriMesh.from_lengths(t.F, t.edge_lengths)) is IntrinsicTriMesh
+    assert repr(t).startswith("IntrinsicTriMesh(nV=9, nE=27, nF=18, chi=0, genus=1")
+    assert repr(m).startswith("TriMesh(nV=12, nE=30, nF=20, chi=2, genus=0")
+    e = t.with_vertices(np.random.default_rng(0).normal(size=(9, 3)))  # any embedding
+    assert type(e) is TriMesh and (e.F == t.F).all()
+
+
+def _cached_names(cls):
+    from refimpl.mesh import _cached
+
+    return {k for c in cls.__mro__ for k, v in vars(c).items() if isinstance(v, _cached)}
+
+
+@pytest.mark.parametrize("name", ["torus", "square+repairs", "flat torus (intrinsic)"])
+def test_stored_fields_and_cached_properties_are_disjoint(name):
+    """A constructor stores what validation returns under its own names; no value is
+    planted under the name of a cached property (which would then never run)."""
+    mesh, rebuild = _build(name)
+    fresh = rebuild()
+    stored = set(fresh.__dict__)
+    assert {"F", "_incidence", "vertex_map", "flipped_faces", "next_corner_ccw",
+            "local_edge_lengths_squared", "face_areas"} <= stored
+    assert not stored & _cached_names(type(fresh)), stored & _cached_names(type(fresh))
+    # and each cached property, run on the fresh mesh, lands in the instance dict once
+    for k in sorted(_cached_names(type(fresh))):
+        try:
+            first = getattr(fresh, k)
+        except IntrinsicMeshError:
+            continue
+        assert k in fresh.__dict__ and getattr(fresh, k) is first
+
+
+def test_intrinsic_validation_makes_up_no_positions():
     t = families.flat_torus(3)
-    assert isinstance(t, IntrinsicTriMesh) and isinstance(t, TriMesh) and t.is_intrinsic
-    assert not isinstance(families.icosphere(0), IntrinsicTriMesh)
+    F, ell = np.array(t.F), np.array(t.edge_lengths)
+    # a claimed vertex count far beyond the faces is refused without allocating per vertex
+    with pytest.raises(refimpl.UnreferencedVertexError, match="vertices 9, 10, 11") as info:
+        TriMesh.from_lengths(F, ell, n_vertices=10**15)
+    assert info.value.indices.tolist() == list(range(9, 17))
+    F2 = F.copy()
+    F2[0, 0] = 10**15
+    with pytest.raises(refimpl.UnreferencedVertexError):
+        TriMesh.from_lengths(F2, ell)
+    with pytest.raises(refimpl.UnreferencedVertexError, match="n_vertices") as info:
+        TriMesh.from_lengths(F, ell, n_vertices=10)
+    assert info.value.indices.tolist() == [9]
+    F3 = F.astype(np.uint64)
+    F3[4, 1] = 2**64 - 1
+    with pytest.raises(FaceIndexError, match=f"{2**64 - 1}") as info:
+        TriMesh.from_lengths(F3, ell)
+    assert info.value.indices.tolist() == [4]
+    with pytest.raises(refimpl.ArrayShapeError, match="n_vertices"):
+        TriMesh.from_lengths(F, ell, n_vertices=-1)
+    with pytest.raises(refimpl.EmptyMeshError):
+        TriMesh.from_lengths(np.zeros((0, 3), dtype=int), [])
+
