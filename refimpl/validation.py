@@ -287,9 +287,12 @@ def validate_lengths(F, lengths, *, n_vertices: int | None = None,
     if n_vertices > F.size:  # some vertex is unused; do not allocate per claimed vertex
         used = np.unique(F)
         first = np.setdiff1d(np.arange(len(used) + _SHOW_UNUSED), used)[:_SHOW_UNUSED]
+        first = first[first < n_vertices]
+        n_unused = n_vertices - len(used)
+        more = f", ... ({n_unused - len(first)} more)" if n_unused > len(first) else ""
         raise E.UnreferencedVertexError(
-            f"{n_vertices - len(used)} vertices referenced by no face: vertices "
-            f"{', '.join(map(str, first.tolist()))}, ... . Every vertex 0..n_vertices-1 must "
+            f"{n_unused} vertices referenced by no face: vertices "
+            f"{', '.join(map(str, first.tolist()))}{more}. Every vertex 0..n_vertices-1 must "
             f"be used by a face; {len(used)} of the {n_vertices} are", first)
     degree = np.bincount(F.ravel(), minlength=n_vertices)
     if not degree.all():
