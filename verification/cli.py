@@ -2,7 +2,11 @@
 ``verification.cli:main``).
 
 Exit status: 0 if no result failed (skipped results do not fail a run), 1 if any failed,
-2 on a usage error (unknown implementation, family or check pattern).
+2 on a usage error (unknown implementation, family or check pattern; a ``--mesh`` that is
+missing, a directory or of an unknown format; a family beyond :data:`MAX_ICOSPHERE_LEVEL`;
+``--json``/``--report`` paths that cannot be written; a malformed file-adapter directory).
+Arguments are validated, the ``--mesh`` files loaded and file-adapter directories read in
+full before any check runs, so these errors come first, not after the studies.
 """
 
 from __future__ import annotations
@@ -37,13 +41,18 @@ from .corpus import (
     file_case,
     shared_mesh_dir,
 )
-from .adapters.file_adapter import FileAdapterError
+from .adapters.file_adapter import FileAdapter, FileAdapterError
 from .adapters.spec import factory_for
-from .errors import VerificationError
+from .errors import UnknownImplementation, UsageError, VerificationError
 from .report import build_payload, write_json, write_markdown, write_plots
 from .runner import SchedulerUnavailable, run_suite, summarize
 
 DEFAULT_IMPLS = ("refimpl", "libigl")
+#: Mesh formats ``--mesh`` accepts (those :func:`refimpl.io.read_mesh` reads).
+MESH_EXTENSIONS = (".obj", ".off", ".ply", ".stl")
+#: Finest ``--family icosphere-<level>`` (20·4^8 = 1,310,720 faces; building level 8 alone
+#: takes about 0.5 GB, and each level quadruples it).
+MAX_ICOSPHERE_LEVEL = 8
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mesh file to check (repeatable). Default: the valid shared meshes "
                         "and the generated families")
     p.add_argument("--family", action="append", metavar="NAME", default=[],
-                   help="generated family to check (repeatable; see --list), e.g. icosphere-3")
+                   help="generated family to check (repeatable; see --list), e.g. icosphere-3 "
+                        f"(levels up to {MAX_ICOSPHERE_LEVEL})")
     p.add_argument("--impl", action="append", metavar="SPEC", default=[],
                    help="implementation (repeatable): a built-in adapter name, "
                         "'module.path:factory' (a third-party Python adapter) or a directory "
@@ -64,9 +74,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--check", action="append", metavar="PATTERN", default=[],
                    help="only checks whose id matches this shell pattern (repeatable), "
                         "e.g. 'parity.*'")
-    p.add_argument("--json", metavar="FILE", help=f"write results as JSON ({SCHEMA})")
+    p.add_argument("--json", metavar="FILE", help=f"write results as JSON ({SCHEMA}); its "
+                   "directory must exist")
     p.add_argument("--report", metavar="DIR",
-                   help="write DIR/report.md and PNG convergence plots (if matplotlib)")
+                   help="write DIR/report.md and PNG convergence plots (if matplotlib); DIR "
+                        "is created if its parent exists")
     p.add_argument("--quick", action="store_true",
                    help="small meshes and families, fewer refinement levels (tests, CI)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
@@ -99,6 +111,70 @@ def print_list(out=None) -> None:
     print("  not in the default set (invalid): " + ", ".join(INVALID_SHARED_MESHES), file=out)
     print("families (full):", ", ".join(f.name for f in FULL_FAMILIES), file=out)
     print("families (quick):", ", ".join(f.name for f in QUICK_FAMILIES), file=out)
+
+
+def _mesh_argument(spec: str) -> str:
+    """``--mesh`` value checked: an existing, readable regular file of a known format."""
+    path = os.path.abspath(spec)
+    if not os.path.exists(path):
+        raise UsageError(f"--mesh {spec}: no such file")
+    if os.path.isdir(path):
+        raise UsageError(f"--mesh {spec}: is a directory, not a mesh file")
+    if not os.path.isfile(path):
+        raise UsageError(f"--mesh {spec}: not a regular file")
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in MESH_EXTENSIONS:
+        raise UsageError(f"--mesh {spec}: unknown mesh format {ext or '(no extension)'!r}; "
+                         f"readable formats: {', '.join(MESH_EXTENSIONS)}")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--mesh {spec}: cannot be read ({exc.strerror})") from None
+    return spec
+
+
+def _family_argument(name: str):
+    fam = family_by_name(name)
+    level = fam.kwargs.get("level") if fam.function == "icosphere" else None
+    if level is not None and level > MAX_ICOSPHERE_LEVEL:
+        raise UsageError(f"--family {name}: icosphere levels go up to {MAX_ICOSPHERE_LEVEL} "
+                         f"(level {level} would have 20·4^{level} faces)")
+    return fam
+
+
+def _output_argument(option: str, spec: str, *, directory: bool) -> None:
+    """``--json FILE`` / ``--report DIR``: refuse, before the run, what cannot be written.
+    A missing parent directory is not created (a typo would otherwise scatter directories)."""
+    path = os.path.abspath(spec)
+    if os.path.isdir(path) and not directory:
+        raise UsageError(f"{option} {spec}: is a directory; give a file name")
+    if os.path.exists(path) and directory and not os.path.isdir(path):
+        raise UsageError(f"{option} {spec}: exists and is not a directory")
+    target = path if directory and os.path.isdir(path) else os.path.dirname(path)
+    if not os.path.isdir(target):
+        raise UsageError(f"{option} {spec}: directory {os.path.dirname(path)} does not exist "
+                         "(create it first)")
+    if not os.access(target, os.W_OK | os.X_OK) or (
+            not directory and os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise UsageError(f"{option} {spec}: not writable")
+
+
+def _preload(cases) -> None:
+    """Load each ``--mesh`` case once before any check runs. A file that cannot be read is a
+    usage error; a file that reads but is not a valid mesh (MeshError) stays a failed "load"
+    result of the run, and is announced now rather than after the studies."""
+    for case in cases:
+        if case.source == "family":
+            continue
+        try:
+            case.loader()
+        except OSError as exc:
+            raise UsageError(f"--mesh {case.spec[1]}: cannot be read ({exc})") from None
+        except Exception as exc:  # noqa: BLE001  (reported as the case's "load" result)
+            print(f"refimpl-verify: warning: --mesh {case.spec[1]} does not load "
+                  f"({type(exc).__name__}: {exc}); it will be a failed 'load' result",
+                  file=sys.stderr)
 
 
 SUBCOMMANDS = {
@@ -138,13 +214,19 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         checks = select(args.check)
+        if args.json:
+            _output_argument("--json", args.json, directory=False)
+        if args.report:
+            _output_argument("--report", args.report, directory=True)
         if args.mesh or args.family:
-            cases = [file_case(p) for p in args.mesh]
-            cases += [family_case(family_by_name(n)) for n in args.family]
+            cases = [file_case(_mesh_argument(p)) for p in args.mesh]
+            cases += [family_case(_family_argument(n)) for n in args.family]
         else:
             cases = default_cases(args.quick)
         impl_names = list(dict.fromkeys(args.impl or DEFAULT_IMPLS))
         factories = [factory_for(n) for n in impl_names]  # validates every spec
+        if args.mesh:
+            _preload(cases)
     except (VerificationError, ValueError) as exc:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
@@ -152,9 +234,12 @@ def main(argv: list[str] | None = None) -> int:
     impls, impl_factories, setup_failures = [], [], []
     for n, factory in zip(impl_names, factories):
         try:
-            impls.append(factory())
+            impl = factory()
+            if isinstance(impl, FileAdapter):
+                impl.validate_all()  # every file read and checked before any check runs
+            impls.append(impl)
             impl_factories.append(factory)
-        except FileAdapterError as exc:  # a malformed directory is an input error
+        except (FileAdapterError, UnknownImplementation) as exc:  # input errors
             print(f"refimpl-verify: error: {exc}", file=sys.stderr)
             return 2
         except ImportError as exc:  # optional library not installed: reported, not a crash

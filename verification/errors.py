@@ -35,3 +35,18 @@ class UnknownImplementation(VerificationError):
 
 class UnknownMesh(VerificationError):
     """A family spec or corpus name could not be resolved."""
+
+
+class UsageError(VerificationError):
+    """A command-line argument names something that cannot be used (a missing mesh file, an
+    output path whose directory does not exist, a family beyond the size cap); exit status 2
+    before any check runs."""
+
+
+class FileAdapterError(VerificationError):
+    """A file-adapter directory, its manifest or one of its files is malformed or unsafe.
+
+    The message says which manifest entry and file, and what is wrong; it never quotes the
+    content or the checksum of any file (see :mod:`verification.adapters.file_adapter`).
+    The CLI treats it as a usage error (exit status 2).
+    """

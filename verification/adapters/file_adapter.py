@@ -44,13 +44,17 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import unicodedata
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import scipy.io as sio
 import scipy.sparse as sp
 
-from ..errors import AdapterOutputError, UnsupportedOperator, VerificationError
+from ..errors import AdapterOutputError, FileAdapterError, UnsupportedOperator
+from . import _mtx, _npz
+from ._confine import check_lexically, open_inside, resolve_inside, show
 from .base import (
     INTEGER_OPERATORS,
     OPERATORS,
@@ -62,6 +66,26 @@ from .base import (
 
 FORMAT = "refimpl-operators/1"
 MANIFEST_NAMES = ("manifest.json", "manifest.toml")
+
+#: Largest manifest read (bytes).
+MAX_MANIFEST_BYTES = 16 << 20
+#: Deepest nesting of lists/tables in a manifest (a valid one needs 5).
+MAX_MANIFEST_DEPTH = 32
+#: Most vertices, and most faces, of one mesh.
+MAX_MESH_ELEMENTS = 1 << 24
+#: A file may store at most ``MAX_INFLATION × expected + SLACK_ENTRIES`` entries, where
+#: *expected* is the operator's entry count on its mesh (its sparsity pattern, or its dense
+#: size when it has none). This is also the cap on what is decompressed or allocated for it.
+MAX_INFLATION = 4
+SLACK_ENTRIES = 4096
+#: Vertex/face arrays have no size known in advance: in an ``.npz`` each member may inflate
+#: to at most ``MAX_COMPRESSION_RATIO`` times its compressed size (above
+#: ``COMPRESSION_FLOOR`` bytes); stored sparsely, rows × 3 may exceed the stored entries by
+#: at most ``MAX_INFLATION`` (+ ``SLACK_ENTRIES``).
+MAX_COMPRESSION_RATIO = 64
+COMPRESSION_FLOOR = 1 << 20
+#: Longest implementation, version or mesh name (characters).
+MAX_NAME_CHARS = 200
 
 try:  # the DEC part of the protocol is optional (added by the edge-based part)
     from .dec import DEC_OPERATORS
@@ -82,12 +106,14 @@ _DIAGONAL = {mass_key(k) for k in ("barycentric", "voronoi", "mixed")} | {
 _VERTEX_ADJ = {"cotan_laplacian", mass_key("galerkin"), *(
     o for o in VERTEX_OPERATORS
     if o.startswith(("vertex_connection_laplacian", "vertex_mass_matrix")))}
-_COMPLEX = {o for o in VERTEX_OPERATORS if not o.startswith("vertex_smoothest")
-            and o != "vertex_face_curvature"}
-
-
-class FileAdapterError(VerificationError):
-    """The directory, its manifest or one of its files is malformed (says which and where)."""
+# integer vectors: n × the index per face (vertex part) or per vertex (face part)
+_INDICES = {o for o in ALL_FILE_OPERATORS if "_indices[" in o}
+_COMPLEX = {o for o in VERTEX_OPERATORS if o not in _INDICES and o != "vertex_face_curvature"} \
+    | {o for o in ALL_FILE_OPERATORS if o.startswith("face_nfield_energy")}
+# NaN marks "undefined" (boundary vertices) in these vectors; infinities are still refused
+_NAN_ALLOWED = {"face_vertex_holonomy"}
+# functions of a field the suite supplies: they cannot be precomputed into a file
+_NOT_FILES = {o for o in ALL_FILE_OPERATORS if o.startswith("face_field_indices")}
 
 
 def file_name(operator: str) -> str:
@@ -105,29 +131,120 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def read_manifest(directory: Path) -> tuple[dict, Path]:
-    """Parsed manifest and its path; FileAdapterError if missing or malformed."""
-    directory = Path(directory)
-    if not directory.is_dir():
+def _sha256_stream(fh) -> str:
+    fh.seek(0)
+    h = hashlib.sha256()
+    for chunk in iter(lambda: fh.read(1 << 20), b""):
+        h.update(chunk)
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------------------- the manifest
+def _nesting_depth(raw: bytes) -> int:
+    """Upper bound of the list/table nesting of a JSON or TOML text (brackets inside strings
+    are counted too, which can only overestimate)."""
+    b = np.frombuffer(raw, dtype=np.uint8)
+    step = (np.isin(b, (0x5B, 0x7B)).astype(np.int8) - np.isin(b, (0x5D, 0x7D)).astype(np.int8))
+    return int(np.cumsum(step, dtype=np.int32).max(initial=0))
+
+
+def _check_name(value, where: str, *, numbers: bool = False) -> str:
+    ok = (str,) + ((int, float) if numbers else ())
+    if isinstance(value, bool) or not isinstance(value, ok):
+        raise FileAdapterError(f"{where}: must be a string")
+    text = str(value)
+    if not text or len(text) > MAX_NAME_CHARS or any(
+            unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in text):
+        raise FileAdapterError(f"{where}: must be 1 to {MAX_NAME_CHARS} printable characters")
+    return text
+
+
+def _check_sha(entry: dict, where: str) -> None:
+    if "sha256" not in entry:
+        return
+    h = entry["sha256"]
+    if not isinstance(h, str) or len(h) != 64 or any(c not in "0123456789abcdefABCDEF"
+                                                      for c in h):
+        raise FileAdapterError(f"{where}: 'sha256' must be 64 hexadecimal digits")
+
+
+def _parse_manifest(raw: bytes, name: str, where: str):
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileAdapterError(f"{where}: not UTF-8 (byte {exc.start})") from None
+    depth = _nesting_depth(raw)
+    if depth > MAX_MANIFEST_DEPTH:
+        raise FileAdapterError(f"{where}: lists/tables nested {depth} deep (at most "
+                               f"{MAX_MANIFEST_DEPTH})")
+    try:
+        if name.endswith(".json"):
+            return json.loads(text)
+        import tomllib
+
+        return tomllib.loads(text)
+    except RecursionError:
+        raise FileAdapterError(f"{where}: nested too deeply to parse") from None
+    except ValueError as exc:  # JSONDecodeError, TOMLDecodeError: positions, not content
+        msg = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise FileAdapterError(f"{where}: cannot parse: {msg}") from None
+
+
+def _entry_file(e, where: str, allowed: set[str]) -> dict:
+    """A vertices/faces entry as a dict (a bare string is ``{"file": ...}``), checked."""
+    if isinstance(e, str):
+        e = {"file": e}
+    if not isinstance(e, dict) or not isinstance(e.get("file"), str):
+        raise FileAdapterError(f"{where}: needs a 'file' (.mtx or .npz)")
+    unknown = set(e) - allowed
+    if unknown:
+        raise FileAdapterError(f"{where}: unknown keys {sorted(map(show, unknown))}")
+    check_lexically(e["file"], where)
+    if not e["file"].endswith((".mtx", ".npz")):
+        raise FileAdapterError(f"{where}: file {show(e['file'])} is neither .mtx nor .npz")
+    _check_sha(e, where)
+    return e
+
+
+def _root(directory) -> str:
+    try:
+        root = os.path.realpath(os.fspath(directory))
+    except (TypeError, ValueError, OSError) as exc:
+        raise FileAdapterError(f"{directory}: not a usable directory name ({exc})") from None
+    if not os.path.isdir(root):
         raise FileAdapterError(f"{directory}: not a directory")
+    return root
+
+
+def read_manifest(directory: Path) -> tuple[dict, Path]:
+    """Parsed manifest and its path; FileAdapterError if missing, unsafe or malformed."""
+    directory = Path(directory)
+    root = _root(directory)
     for name in MANIFEST_NAMES:
         p = directory / name
-        if p.is_file():
-            try:
-                if name.endswith(".json"):
-                    data = json.loads(p.read_text(encoding="utf-8"))
-                else:
-                    import tomllib
-
-                    data = tomllib.loads(p.read_text(encoding="utf-8"))
-            except (ValueError, UnicodeDecodeError) as exc:
-                raise FileAdapterError(f"{p}: cannot parse: {exc}") from exc
-            break
+        try:
+            resolve_inside(root, name, str(directory))
+        except FileAdapterError as exc:
+            if "not found" in str(exc):
+                continue
+            raise
+        fh, size = open_inside(root, name, str(directory))
+        with fh:
+            if size > MAX_MANIFEST_BYTES:
+                raise FileAdapterError(f"{p}: {size} bytes (a manifest may have at most "
+                                       f"{MAX_MANIFEST_BYTES})")
+            raw = fh.read(MAX_MANIFEST_BYTES + 1)
+        data = _parse_manifest(raw, name, str(p))
+        break
     else:
         raise FileAdapterError(f"{directory}: no {' or '.join(MANIFEST_NAMES)}")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise FileAdapterError(f"{p}: 'format' must be {FORMAT!r}, got "
-                               f"{data.get('format') if isinstance(data, dict) else data!r}")
+                               f"{show(got) if isinstance(got, str) else got!r:.80}")
+    for key in ("implementation", "version"):
+        if data.get(key) is not None:
+            _check_name(data[key], f"{p}: {key!r}", numbers=key == "version")
     meshes = data.get("meshes")
     if not isinstance(meshes, list) or not meshes:
         raise FileAdapterError(f"{p}: 'meshes' must be a non-empty list")
@@ -138,76 +255,259 @@ def read_manifest(directory: Path) -> tuple[dict, Path]:
         for key in ("name", "vertices", "faces", "operators"):
             if key not in m:
                 raise FileAdapterError(f"{where}: missing {key!r}")
+        _check_name(m["name"], f"{where}.name", numbers=True)
+        _entry_file(m["vertices"], f"{where}.vertices", {"file", "sha256", "note"})
+        faces = _entry_file(m["faces"], f"{where}.faces", {"file", "sha256", "note",
+                                                           "index_base"})
+        base = faces.get("index_base", 0)
+        if isinstance(base, bool) or base not in (0, 1):
+            raise FileAdapterError(f"{where}.faces: index_base must be 0 or 1, got "
+                                   f"{base!r:.40}")
         if not isinstance(m["operators"], dict):
             raise FileAdapterError(f"{where}.operators: not a table")
         for op, entry in m["operators"].items():
-            _validate_entry(f"{where}.operators[{op!r}]", op, entry)
+            _validate_entry(f"{where}.operators[{show(op)}]", op, entry)
     return data, p
 
 
 def _validate_entry(where: str, op: str, entry) -> None:
+    if op in _NOT_FILES:
+        raise FileAdapterError(f"{where}: {op} is a function of a field the suite supplies; "
+                               "it cannot be given as a file (leave it out)")
     if op not in ALL_FILE_OPERATORS:
         raise FileAdapterError(f"{where}: unknown operator name; canonical names are "
-                               f"{', '.join(ALL_FILE_OPERATORS)}")
+                               f"{', '.join(o for o in ALL_FILE_OPERATORS if o not in _NOT_FILES)}")
     if not isinstance(entry, dict):
         raise FileAdapterError(f"{where}: must be a table with 'file' or 'value'")
     if op in INTEGER_OPERATORS:
         v = entry.get("value")
         if isinstance(v, bool) or not isinstance(v, int):
-            raise FileAdapterError(f"{where}: integer operator needs an integer 'value', got {v!r}")
+            shown = v if isinstance(v, (int, float)) else type(v).__name__
+            raise FileAdapterError(f"{where}: integer operator needs an integer 'value', got "
+                                   f"{shown!r:.40}")
         return
     if not isinstance(entry.get("file"), str):
         raise FileAdapterError(f"{where}: needs a 'file' (.mtx or .npz)")
+    check_lexically(entry["file"], where)
     if not entry["file"].endswith((".mtx", ".npz")):
-        raise FileAdapterError(f"{where}: file {entry['file']!r} is neither .mtx nor .npz")
+        raise FileAdapterError(f"{where}: file {show(entry['file'])} is neither .mtx nor .npz")
+    _check_sha(entry, where)
     for key, (ops, allowed, _) in CONVENTIONS.items():
         if key in entry:
             if op not in ops:
                 raise FileAdapterError(f"{where}: convention {key!r} applies only to {ops}")
             if entry[key] not in allowed:
-                raise FileAdapterError(f"{where}: {key}={entry[key]!r}; allowed: {allowed}")
+                raise FileAdapterError(f"{where}: {key}={show(str(entry[key]))}; allowed: "
+                                       f"{allowed}")
     unknown = set(entry) - {"file", "sha256", "note", *CONVENTIONS}
     if unknown:
-        raise FileAdapterError(f"{where}: unknown keys {sorted(unknown)}")
+        raise FileAdapterError(f"{where}: unknown keys {sorted(map(show, unknown))}")
+
+
+# ---------------------------------------------------------------------------- reading files
+@dataclass(frozen=True)
+class _Want:
+    """What a file must hold, known before it is read.
+
+    ``shape``: the exact (rows, cols) of an operator (a vector of n as (n, 1); an ``.npz``
+    may also give it as (n,)); or None for vertex/face arrays, which need ``cols`` columns
+    and at most :data:`MAX_MESH_ELEMENTS` rows. ``nnz``: the entries expected (bounds what
+    is stored, see :data:`MAX_INFLATION`); ``complex_ok``: complex values are allowed.
+    """
+
+    what: str
+    shape: tuple[int, int] | None = None
+    cols: int | None = None
+    nnz: int | None = None
+    complex_ok: bool = False
+
+    def check(self, shape: tuple[int, int], stored: int, dense: bool, where: str) -> None:
+        if self.shape is not None:
+            if tuple(shape) != self.shape:
+                exp = (f"{self.shape} (or ({self.shape[0]},))" if self.shape[1] == 1
+                       else f"{self.shape}")
+                raise FileAdapterError(f"{where}: shape {tuple(shape)}, expected {exp} for "
+                                       f"{self.what} (checked before reading the data)")
+        else:
+            rows, cols = shape
+            if self.cols is not None and cols != self.cols:
+                raise FileAdapterError(f"{where}: {self.what} must have {self.cols} columns, "
+                                       f"the file declares {cols}")
+            if rows > MAX_MESH_ELEMENTS:
+                raise FileAdapterError(f"{where}: {rows} rows of {self.what} declared; at most "
+                                       f"{MAX_MESH_ELEMENTS} (MAX_MESH_ELEMENTS)")
+            if not dense and stored > rows * cols:
+                raise FileAdapterError(f"{where}: {stored} entries for a {rows} x {cols} "
+                                       "array (some are duplicates)")
+            if not dense and rows * cols > MAX_INFLATION * stored + SLACK_ENTRIES:
+                raise FileAdapterError(
+                    f"{where}: a {rows} x {cols} array stored as {stored} sparse entries: "
+                    f"store {self.what} as a dense array")
+        if self.nnz is not None:
+            cap = MAX_INFLATION * self.nnz + SLACK_ENTRIES
+            if stored > cap:
+                how = "dense (array) storage of" if dense else "entries for"
+                raise FileAdapterError(
+                    f"{where}: {stored} {how} {self.what}, whose {self.shape[0]} x "
+                    f"{self.shape[1]} canonical form has about {self.nnz} entries; at most "
+                    f"{cap} are read ({MAX_INFLATION} x + {SLACK_ENTRIES})"
+                    + ("; write it in coordinate (sparse) format" if dense else ""))
+
+    def dtype_ok(self, kind: str, where: str) -> None:
+        if kind == "c" and not self.complex_ok:
+            raise FileAdapterError(f"{where}: complex values for a real operator"
+                                   if self.shape is not None else
+                                   f"{where}: complex values; {self.what} must be real")
+        if kind not in "biufc":
+            raise FileAdapterError(f"{where}: dtype kind {kind!r}; numbers expected")
+
+
+def _verify_sha(fh, sha: str | None, key: str) -> None:
+    if sha is not None and _sha256_stream(fh) != sha.lower():
+        raise FileAdapterError(f"sha256 mismatch for {key}")
+
+
+def _load(root: str, entry: dict, key: str, want: _Want):
+    """Read the file of manifest ``entry`` (named ``key`` in messages) as ``want`` says:
+    a csr_matrix for sparse storage, else an ndarray."""
+    rel = entry["file"]
+    where = f"{key} ({show(rel)})"
+    fh, size = open_inside(root, rel, key)
+    with fh:
+        if rel.endswith(".mtx"):
+            h = _mtx.read_header(fh, size, where)
+            want.check(h.shape, h.entries, h.dense, where)
+            want.dtype_ok({"real": "f", "integer": "i", "complex": "c"}[h.field], where)
+            _verify_sha(fh, entry.get("sha256"), key)
+            fh.seek(h.header_bytes)
+            A = _mtx.read_body(fh, h, where)
+            return A if h.dense else sp.csr_matrix(A)
+        return _load_npz(fh, entry, key, where, want)
+
+
+def _npz_shape(ar: _npz.Archive, where: str) -> tuple[int, int]:
+    m = ar.member("shape")
+    if m.dtype.kind not in "iu" or m.shape != (2,):
+        raise FileAdapterError(f"{where}: 'shape' must be 2 integers")
+    r, c = (int(x) for x in ar.read("shape"))
+    if r < 0 or c < 0:
+        raise FileAdapterError(f"{where}: negative 'shape'")
+    return r, c
+
+
+def _vector_1d(ar: _npz.Archive, key: str, n: int | None, where: str, *, integer: bool):
+    m = ar.member(key)
+    if len(m.shape) != 1 or (n is not None and m.shape[0] != n):
+        raise FileAdapterError(f"{where}: member {key!r} has shape {m.shape}, expected "
+                               f"({'nnz' if n is None else n},)")
+    if integer and m.dtype.kind not in "iu":
+        raise FileAdapterError(f"{where}: member {key!r} must hold integers")
+    return m
+
+
+def _inflation_ok(m: _npz.Member, want: _Want, where: str) -> None:
+    """Refuse a member whose size is not bounded by an expectation and that inflates more
+    than :data:`MAX_COMPRESSION_RATIO`."""
+    if want.nnz is None and m.size > max(MAX_COMPRESSION_RATIO * m.compressed,
+                                         COMPRESSION_FLOOR):
+        raise FileAdapterError(
+            f"{where}: member {m.key!r}: {m.compressed} compressed bytes inflate to {m.size} "
+            f"(more than {MAX_COMPRESSION_RATIO}:1); refused as a possible zip bomb: store "
+            f"{want.what} uncompressed (numpy.savez) or as .mtx")
+
+
+def _load_npz(fh, entry: dict, key: str, where: str, want: _Want):
+    ar = _npz.Archive(fh, where)
+    keys = ar.keys()
+    if "array" in keys:
+        m = ar.member("array")
+        shape = m.shape
+        if len(shape) == 1 and want.shape is not None and want.shape[1] == 1:
+            shape = (shape[0], 1)
+        if len(shape) != 2:
+            raise FileAdapterError(f"{where}: 'array' has shape {m.shape}; a matrix or "
+                                   "vector expected")
+        want.check(shape, shape[0] * shape[1], True, where)
+        want.dtype_ok(m.dtype.kind, where)
+        _inflation_ok(m, want, where)
+        _verify_sha(fh, entry.get("sha256"), key)
+        return np.asarray(ar.read("array")).reshape(shape)
+    if {"data", "indices", "indptr", "shape"} <= keys:
+        fmt = "csr"
+        if "format" in keys:
+            fm = ar.member("format")
+            if fm.dtype.kind not in "SU" or fm.shape != () or fm.nbytes > 64:
+                raise FileAdapterError(f"{where}: 'format' must be a short string")
+            raw = ar.read("format").item()
+            fmt = raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)
+            if fmt not in ("csr", "csc"):
+                raise FileAdapterError(f"{where}: sparse format {show(fmt, 20)}; expected csr "
+                                       "or csc")
+        shape = _npz_shape(ar, where)
+        data = _vector_1d(ar, "data", None, where, integer=False)
+        nnz = data.shape[0]
+        want.check(shape, nnz, False, where)
+        want.dtype_ok(data.dtype.kind, where)
+        major = shape[0] if fmt == "csr" else shape[1]
+        for m in (data, _vector_1d(ar, "indices", nnz, where, integer=True),
+                  _vector_1d(ar, "indptr", major + 1, where, integer=True)):
+            _inflation_ok(m, want, where)
+        _verify_sha(fh, entry.get("sha256"), key)
+        indptr = ar.read("indptr").astype(np.int64)
+        indices = ar.read("indices").astype(np.int64)
+        if indptr[0] != 0 or indptr[-1] != nnz or np.any(np.diff(indptr) < 0):
+            raise FileAdapterError(f"{where}: 'indptr' must start at 0, never decrease and "
+                                   f"end at nnz = {nnz}")
+        majors = np.repeat(np.arange(major, dtype=np.int64), np.diff(indptr))
+        r, c = (majors, indices) if fmt == "csr" else (indices, majors)
+        return _coo_checked(r, c, ar.read("data"), shape, where)
+    if {"row", "col", "data", "shape"} <= keys:
+        shape = _npz_shape(ar, where)
+        data = _vector_1d(ar, "data", None, where, integer=False)
+        nnz = data.shape[0]
+        want.check(shape, nnz, False, where)
+        want.dtype_ok(data.dtype.kind, where)
+        for m in (data, _vector_1d(ar, "row", nnz, where, integer=True),
+                  _vector_1d(ar, "col", nnz, where, integer=True)):
+            _inflation_ok(m, want, where)
+        _verify_sha(fh, entry.get("sha256"), key)
+        return _coo_checked(ar.read("row").astype(np.int64), ar.read("col").astype(np.int64),
+                            ar.read("data"), shape, where)
+    raise FileAdapterError(f"{where}: .npz needs 'array', or csr/csc ('data', 'indices', "
+                           f"'indptr', 'shape') or coo ('row', 'col', 'data', 'shape'); "
+                           f"has {sorted(map(show, keys))[:10]}")
+
+
+def _coo_checked(r, c, v, shape, where: str) -> sp.csr_matrix:
+    """csr_matrix of the triplets after checking indices are in range and unique."""
+    rows, cols = shape
+    for idx, n, what in ((r, rows, "row"), (c, cols, "column")):
+        bad = np.flatnonzero((idx < 0) | (idx >= n))
+        if bad.size:
+            raise FileAdapterError(f"{where}: entry {bad[0]} has {what} index {idx[bad[0]]} "
+                                   f"outside 0..{n - 1}")
+    key = r * np.int64(max(cols, 1)) + c
+    order = np.argsort(key, kind="stable")
+    same = np.flatnonzero(key[order][1:] == key[order][:-1])
+    if same.size:
+        a = order[same[0]]
+        raise FileAdapterError(f"{where}: entry ({r[a]}, {c[a]}) (0-based) is stored twice; "
+                               "duplicates would be summed, store each entry once")
+    return sp.csr_matrix((np.asarray(v), (r, c)), shape=shape)
 
 
 def load_array(path: Path, sha256: str | None = None):
-    """Read ``path`` (.mtx or .npz, no pickle): a csr_matrix for sparse data, else an ndarray."""
-    if not path.is_file():
-        raise FileAdapterError(f"{path}: file not found")
-    if sha256 is not None:
-        got = sha256_file(path)
-        if got != sha256:
-            raise FileAdapterError(f"{path}: sha256 {got} does not match the manifest's {sha256}")
-    if path.suffix == ".mtx":
-        try:
-            A = sio.mmread(path)
-        except Exception as exc:  # noqa: BLE001  (any parse error is a malformed file)
-            raise FileAdapterError(f"{path}: not a valid Matrix Market file: {exc}") from exc
-        return sp.csr_matrix(A) if sp.issparse(A) else np.asarray(A)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            keys = set(z.files)
-            if "array" in keys:
-                return np.asarray(z["array"])
-            if {"data", "indices", "indptr", "shape"} <= keys:
-                fmt = z["format"].item() if "format" in keys else b"csr"
-                fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
-                cls = {"csr": sp.csr_matrix, "csc": sp.csc_matrix}.get(fmt)
-                if cls is None:
-                    raise FileAdapterError(f"{path}: sparse format {fmt!r}; expected csr or csc")
-                return sp.csr_matrix(cls((z["data"], z["indices"], z["indptr"]),
-                                         shape=tuple(int(s) for s in z["shape"])))
-            if {"row", "col", "data", "shape"} <= keys:
-                return sp.csr_matrix((z["data"], (z["row"], z["col"])),
-                                     shape=tuple(int(s) for s in z["shape"]))
-    except FileAdapterError:
-        raise
-    except Exception as exc:  # noqa: BLE001  (pickled objects are refused here too)
-        raise FileAdapterError(f"{path}: cannot read .npz without pickle: {exc}") from exc
-    raise FileAdapterError(f"{path}: .npz needs 'array', or csr/csc ('data', 'indices', "
-                           f"'indptr', 'shape') or coo ('row', 'col', 'data', 'shape'); "
-                           f"has {sorted(keys)}")
+    """Read ``path`` (.mtx or .npz, no pickle): a csr_matrix for sparse data, else an ndarray.
+
+    The file must be a regular file (not a link) of a readable directory; its size is
+    bounded as for vertex arrays (:data:`MAX_MESH_ELEMENTS` rows, the compression limit)."""
+    path = Path(path)
+    if not path.name.endswith((".mtx", ".npz")):
+        raise FileAdapterError(f"{path}: neither .mtx nor .npz")
+    entry = {"file": path.name, **({"sha256": sha256} if sha256 is not None else {})}
+    _check_sha(entry, str(path))
+    want = _Want(path.name)
+    return _load(_root(path.parent), entry, str(path), want)
 
 
 def expected_shape(op: str, nV: int, nF: int, nE: int) -> tuple[int, ...]:
@@ -222,10 +522,15 @@ def expected_shape(op: str, nV: int, nF: int, nE: int) -> tuple[int, ...]:
         return (3 * nF, nE)
     if op in ("cr_laplacian", "cr_mass_matrix"):
         return (nE, nE)
-    if op == "vertex_face_curvature" or op.startswith("vertex_smoothest_indices"):
+    if op == "vertex_face_curvature" or op.startswith(("vertex_smoothest_indices",
+                                                        "vertex_designed_indices")):
         return (nF,)
     if op.startswith("vertex_"):
         return (nV, nV)
+    if op == "face_vertex_holonomy" or op.startswith("face_smoothest_indices"):
+        return (nV,)
+    if op.startswith("face_nfield_energy"):
+        return (nF, nF)
     base = op.split("[")[0]
     return {"dec_d0": (nE, nV), "dec_d1": (nF, nE), "dec_star0": (nV, nV),
             "dec_star1": (nE, nE), "dec_star2": (nF, nF)}[base]
@@ -242,6 +547,23 @@ class _MeshTopo:
         keys = self.E[:, 0] * n + self.E[:, 1]
         he = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
         self.face_edges = np.searchsorted(keys, he[:, 0] * n + he[:, 1]).reshape(-1, 3)
+
+    def expected_nnz(self, op: str) -> int:
+        """Entries of ``op`` in canonical form: its sparsity pattern's size (an upper bound),
+        or its dense size when it has no pattern."""
+        nV, nF, nE = self.nV, self.nF, self.nE
+        shape = expected_shape(op, nV, nF, nE)
+        if len(shape) == 1 or op in _DIAGONAL:
+            return shape[0]
+        if op in _VERTEX_ADJ:
+            return nV + 2 * nE
+        if op in ("face_gradient", "cr_gradient", "cr_laplacian"):
+            return 9 * nF
+        if op == "dec_d0":
+            return 2 * nE
+        if op == "dec_d1":
+            return 3 * nF
+        return shape[0] * shape[1]
 
     def allowed(self, op: str) -> sp.csr_matrix | None:
         nV, nF, nE, F, E = self.nV, self.nF, self.nE, self.F, self.E
@@ -288,15 +610,22 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
             A = A[:, 0]
         if A.shape != shape:
             raise FileAdapterError(f"{where}: shape {A.shape}, expected {shape} (or {shape[0]}x1)")
-        if op.startswith("vertex_smoothest_indices"):
+        if op in _INDICES:
+            if np.iscomplexobj(A) or not np.issubdtype(A.dtype, np.number):
+                raise FileAdapterError(f"{where}: dtype {A.dtype}, expected integers")
             if not np.issubdtype(A.dtype, np.integer):
-                if not (np.issubdtype(A.dtype, np.floating) and np.all(A == np.round(A))):
-                    raise FileAdapterError(f"{where}: dtype {A.dtype}, expected integers")
+                ok = np.isfinite(A) & (A == np.round(A)) & (np.abs(A) < 2.0 ** 62)
+                if not ok.all():
+                    k = int(np.flatnonzero(~ok)[0])
+                    raise FileAdapterError(f"{where}: dtype {A.dtype}, expected integers "
+                                           f"(index {k} is not one)")
+            elif A.dtype == np.uint64 and A.size and A.max() > np.iinfo(np.int64).max:
+                raise FileAdapterError(f"{where}: integers beyond int64")
             return A.astype(np.int64)
         if np.iscomplexobj(A):
             raise FileAdapterError(f"{where}: complex values for a real operator")
         A = A.astype(np.float64)
-        bad = np.flatnonzero(~np.isfinite(A))
+        bad = np.flatnonzero(np.isinf(A) if op in _NAN_ALLOWED else ~np.isfinite(A))
         if bad.size:
             raise FileAdapterError(f"{where}: non-finite value {A[bad[0]]} at index {bad[0]}")
         return A
@@ -357,36 +686,55 @@ def _pattern_rule(op: str) -> str:
 
 
 class _Mesh:
-    def __init__(self, entry: dict, root: Path, where: str):
+    def __init__(self, entry: dict, root: str, where: str):
         self.name = str(entry["name"])
         self.root, self.where, self.entry = root, where, entry
-        V = load_array(root / _file(entry["vertices"], where + ".vertices"),
-                       _sha(entry["vertices"]))
-        F = load_array(root / _file(entry["faces"], where + ".faces"), _sha(entry["faces"]))
+        ve = _entry_file(entry["vertices"], where + ".vertices", {"file", "sha256", "note"})
+        fe = _entry_file(entry["faces"], where + ".faces",
+                         {"file", "sha256", "note", "index_base"})
+        self.ops: dict = entry["operators"]
+        for op, e in self.ops.items():  # every path resolved now: an escape fails up front
+            if op not in INTEGER_OPERATORS:
+                resolve_inside(root, e["file"], f"{where}.operators[{show(op)}]")
+        V = _load(root, ve, where + ".vertices", _Want("vertices", cols=3))
+        F = _load(root, fe, where + ".faces", _Want("faces", cols=3))
         V = V.toarray() if sp.issparse(V) else np.asarray(V)
         F = F.toarray() if sp.issparse(F) else np.asarray(F)
-        if V.ndim != 2 or V.shape[1] != 3 or not np.issubdtype(V.dtype, np.number):
+        if np.iscomplexobj(V):
+            raise FileAdapterError(f"{where}.vertices: complex coordinates; vertices must "
+                                   "be real")
+        if V.ndim != 2 or V.shape[1] != 3 or V.dtype.kind not in "iuf":
             raise FileAdapterError(f"{where}.vertices: shape {V.shape} dtype {V.dtype}; "
                                    "expected (nV, 3) real")
-        if not np.isfinite(V).all():
-            raise FileAdapterError(f"{where}.vertices: non-finite coordinates")
-        if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
+        V = V.astype(np.float64)
+        bad = np.flatnonzero(~np.isfinite(V).all(axis=1))
+        if bad.size:
+            raise FileAdapterError(f"{where}.vertices: non-finite coordinates (first at "
+                                   f"vertex {bad[0]}, 0-based)")
+        if F.ndim != 2 or F.shape[1] != 3 or F.dtype.kind not in "iu":
             raise FileAdapterError(f"{where}.faces: shape {F.shape} dtype {F.dtype}; "
                                    "expected (nF, 3) integers")
-        base = entry["faces"].get("index_base", 0) if isinstance(entry["faces"], dict) else 0
-        if base not in (0, 1):
-            raise FileAdapterError(f"{where}.faces: index_base must be 0 or 1, got {base!r}")
+        if F.dtype == np.uint64 and F.size and F.max() > np.iinfo(np.int64).max:
+            raise FileAdapterError(f"{where}.faces: indices beyond int64")
+        base = fe.get("index_base", 0)
         F = F.astype(np.int64) - base
-        if F.size and (F.min() < 0 or F.max() >= len(V)):
-            raise FileAdapterError(f"{where}.faces: indices outside 0..{len(V) - 1} "
-                                   f"after index_base {base}")
-        self.V, self.F = V.astype(np.float64), F
+        out = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
+        if out.size:
+            raise FileAdapterError(f"{where}.faces: face {out[0]} (0-based) has indices "
+                                   f"outside {base}..{len(V) - 1 + base} (index_base {base}, "
+                                   f"{len(V)} vertices)")
+        self.V, self.F = V, F
         self.topo = _MeshTopo(F, len(V))
-        self.ops: dict = entry["operators"]
         self.cache: dict[str, object] = {}
 
     def key(self):
         return _key(self.V, self.F)
+
+    def want(self, op: str) -> _Want:
+        t = self.topo
+        shape = expected_shape(op, t.nV, t.nF, t.nE)
+        return _Want(op, shape if len(shape) == 2 else (shape[0], 1), nnz=t.expected_nnz(op),
+                     complex_ok=op in _COMPLEX)
 
     def get(self, op: str):
         if op in self.cache:
@@ -394,30 +742,18 @@ class _Mesh:
         e = self.ops[op]
         if op in INTEGER_OPERATORS:
             return int(e["value"])
-        path = self.root / e["file"]
-        A = load_array(path, e.get("sha256"))
+        key = f"{self.where}.operators[{show(op)}]"
+        A = _load(self.root, e, key, self.want(op))
         nF = self.topo.nF
         if e.get("layout", "interleaved") == "blocks" and A.shape[0] == 3 * nF:
             # file row c nF + f is canonical row 3f + c (before the pattern is validated)
             perm = (np.arange(3 * nF).reshape(nF, 3) % 3) * nF + np.arange(nF)[:, None]
             A = sp.csr_matrix(A)[perm.ravel()]
-        A = validate_operator(op, A, path, self.topo)
+        A = validate_operator(op, A, f"{key} ({show(e['file'])})", self.topo)
         if e.get("sign", "positive") == "negative":
             A = -A
         self.cache = {op: A}  # hold one operator at a time per mesh (large exports)
         return A
-
-
-def _file(e, where: str) -> str:
-    if isinstance(e, str):
-        return e
-    if isinstance(e, dict) and isinstance(e.get("file"), str):
-        return e["file"]
-    raise FileAdapterError(f"{where}: needs a 'file'")
-
-
-def _sha(e):
-    return e.get("sha256") if isinstance(e, dict) else None
 
 
 def _key(V: np.ndarray, F: np.ndarray):
@@ -425,11 +761,28 @@ def _key(V: np.ndarray, F: np.ndarray):
     return (len(V), len(F), hashlib.sha256(F.tobytes()).hexdigest())
 
 
+def _as_input_error(exc: BaseException, where: str) -> FileAdapterError:
+    """A last line of defence: an exhausted resource while reading the directory is still a
+    malformed-input error, not a crash (the limits above are meant to make it unreachable)."""
+    return FileAdapterError(f"{where}: reading the directory exhausted "
+                            f"{'memory' if isinstance(exc, MemoryError) else 'the stack'}")
+
+
 class FileAdapter(Implementation):
-    """Operators read from a directory (see module docstring). ``name`` is ``file:<impl>``."""
+    """Operators read from a directory (see module docstring). ``name`` is ``file:<impl>``.
+
+    Construction reads the manifest, resolves every path (all must stay inside the
+    directory) and loads the meshes; operators are loaded when first used, or all at once
+    by :meth:`validate_all` (which the CLI calls before any check runs)."""
 
     def __init__(self, directory: Path):
         self.directory = Path(directory)
+        try:
+            self._read(_root(self.directory))
+        except (MemoryError, RecursionError) as exc:
+            raise _as_input_error(exc, str(self.directory)) from None
+
+    def _read(self, root: str) -> None:
         data, self.manifest_path = read_manifest(self.directory)
         impl = str(data.get("implementation") or self.directory.name)
         self.name = f"file:{impl}"  # never equal to a built-in name (parity caches by name)
@@ -438,13 +791,41 @@ class FileAdapter(Implementation):
         self.meshes: list[_Mesh] = []
         self._by_key: dict = {}
         for i, m in enumerate(data["meshes"]):
-            mesh = _Mesh(m, self.directory, f"{self.manifest_path}: meshes[{i}] ({m['name']})")
+            where = f"{self.manifest_path}: meshes[{i}] ({show(str(m['name']), 60)})"
+            mesh = _Mesh(m, root, where)
+            if mesh.key() in self._by_key:
+                raise FileAdapterError(f"{where}: the same faces as mesh "
+                                       f"{show(self._by_key[mesh.key()].name, 60)}")
             self.meshes.append(mesh)
             self._by_key[mesh.key()] = mesh
         provides = set().union(*(set(m.ops) for m in self.meshes))
         self.provides = frozenset(provides)
         self.unsupported_reasons = {op: f"{self.directory} gives no {op} file"
                                     for op in ALL_FILE_OPERATORS if op not in provides}
+
+    def validate_all(self) -> int:
+        """Load and validate every operator file of every mesh, one at a time; return how
+        many were checked. Raises one FileAdapterError listing every invalid file."""
+        problems, n = [], 0
+        try:
+            for m in self.meshes:
+                for op in m.ops:
+                    if op in INTEGER_OPERATORS:
+                        continue
+                    try:
+                        m.get(op)
+                        n += 1
+                    except FileAdapterError as exc:
+                        problems.append(str(exc))
+                m.cache = {}
+        except (MemoryError, RecursionError) as exc:
+            raise _as_input_error(exc, str(self.directory)) from None
+        if problems:
+            shown = "\n  ".join(problems[:20])
+            more = f"\n  ... and {len(problems) - 20} more" if len(problems) > 20 else ""
+            raise FileAdapterError(f"{self.directory}: {len(problems)} invalid operator "
+                                   f"file{'s' if len(problems) > 1 else ''}:\n  {shown}{more}")
+        return n
 
     @property
     def version(self) -> str:
@@ -505,6 +886,10 @@ class FileAdapter(Implementation):
         op = name if n is None else f"vertex_{name}[n={n}]"
         return self._get(op, V, F)
 
+    def face_connection_operator(self, V, F, name, n):
+        op = f"face_{name}" if n is None else f"face_{name}[n={n}]"
+        return self._get(op, V, F)
+
     # DEC operators (verification.adapters.dec) ----------------------------------------------
     def dec_d0(self, V, F):
         return self._get("dec_d0", V, F)
@@ -522,5 +907,7 @@ class FileAdapter(Implementation):
         return self._get("dec_star2", V, F)
 
 
-__all__ = ["ALL_FILE_OPERATORS", "CONVENTIONS", "FORMAT", "FileAdapter", "FileAdapterError",
-           "file_name", "load_array", "read_manifest", "sha256_file", "validate_operator"]
+__all__ = ["ALL_FILE_OPERATORS", "CONVENTIONS", "FORMAT", "MAX_COMPRESSION_RATIO",
+           "MAX_INFLATION", "MAX_MANIFEST_BYTES", "MAX_MANIFEST_DEPTH", "MAX_MESH_ELEMENTS",
+           "FileAdapter", "FileAdapterError", "expected_shape", "file_name", "load_array",
+           "read_manifest", "sha256_file", "validate_operator"]
