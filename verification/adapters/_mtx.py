@@ -76,8 +76,9 @@ class Header:
         return self.format == "array"
 
 
-def read_header(fh, size: int, where: str) -> Header:
-    """Parse banner, comments and size line from ``fh`` (at offset 0) of a ``size``-byte file."""
+def read_header(fh, where: str) -> Header:
+    """Parse banner, comments and size line from ``fh`` (at offset 0); call
+    :func:`check_size` before :func:`read_body`."""
     banner = fh.readline(1024)
     if not banner.lower().startswith(b"%%matrixmarket"):
         raise FileAdapterError(f"{where}: not a Matrix Market file (line 1 must be the "
@@ -134,8 +135,15 @@ def read_header(fh, size: int, where: str) -> Header:
         entries = rows * (rows - 1) // 2
     else:
         entries = rows * (rows + 1) // 2
-    per_line = (2 if fmt == "coordinate" else 0) + (2 if field == "complex" else 1)
-    data = size - used
+    return Header(fmt, field, sym, (rows, cols), entries, used, lines)
+
+
+def check_size(header: Header, size: int, where: str) -> None:
+    """Refuse a ``size``-byte file that cannot hold, or holds far more than, the declared
+    entries (before its data are read)."""
+    per_line = (2 if header.format == "coordinate" else 0) + (2 if header.field == "complex"
+                                                               else 1)
+    data, entries = size - header.header_bytes, header.entries
     if data < entries * 2 * per_line - 1:
         raise FileAdapterError(
             f"{where}: the size line declares {entries} entries but the file has only {data} "
@@ -144,7 +152,6 @@ def read_header(fh, size: int, where: str) -> Header:
         raise FileAdapterError(
             f"{where}: {data} bytes of data for {entries} declared entries (more than "
             f"{MAX_ENTRY_BYTES} bytes per entry)")
-    return Header(fmt, field, sym, (rows, cols), entries, used, lines)
 
 
 def _line_of(data: bytes, pos: int, header: Header) -> int:

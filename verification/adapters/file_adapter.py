@@ -222,18 +222,14 @@ def read_manifest(directory: Path) -> tuple[dict, Path]:
     root = _root(directory)
     for name in MANIFEST_NAMES:
         p = directory / name
-        try:
-            resolve_inside(root, name, str(directory))
-        except FileAdapterError as exc:
-            if "not found" in str(exc):
-                continue
-            raise
+        if not os.path.lexists(os.path.join(root, name)):  # a direct child: inside
+            continue
         fh, size = open_inside(root, name, str(directory))
         with fh:
             if size > MAX_MANIFEST_BYTES:
                 raise FileAdapterError(f"{p}: {size} bytes (a manifest may have at most "
                                        f"{MAX_MANIFEST_BYTES})")
-            raw = fh.read(MAX_MANIFEST_BYTES + 1)
+            raw = fh.read(size + 1)
         data = _parse_manifest(raw, name, str(p))
         break
     else:
@@ -362,9 +358,10 @@ class _Want:
             raise FileAdapterError(f"{where}: dtype kind {kind!r}; numbers expected")
 
 
-def _verify_sha(fh, sha: str | None, key: str) -> None:
+def _verify_sha(fh, sha: str | None, where: str) -> None:
+    """Compare with the manifest's checksum (never printing either)."""
     if sha is not None and _sha256_stream(fh) != sha.lower():
-        raise FileAdapterError(f"sha256 mismatch for {key}")
+        raise FileAdapterError(f"sha256 mismatch for {where}")
 
 
 def _load(root: str, entry: dict, key: str, want: _Want):
@@ -375,10 +372,11 @@ def _load(root: str, entry: dict, key: str, want: _Want):
     fh, size = open_inside(root, rel, key)
     with fh:
         if rel.endswith(".mtx"):
-            h = _mtx.read_header(fh, size, where)
+            h = _mtx.read_header(fh, where)
             want.check(h.shape, h.entries, h.dense, where)
             want.dtype_ok({"real": "f", "integer": "i", "complex": "c"}[h.field], where)
-            _verify_sha(fh, entry.get("sha256"), key)
+            _mtx.check_size(h, size, where)
+            _verify_sha(fh, entry.get("sha256"), where)
             fh.seek(h.header_bytes)
             A = _mtx.read_body(fh, h, where)
             return A if h.dense else sp.csr_matrix(A)
@@ -430,7 +428,7 @@ def _load_npz(fh, entry: dict, key: str, where: str, want: _Want):
         want.check(shape, shape[0] * shape[1], True, where)
         want.dtype_ok(m.dtype.kind, where)
         _inflation_ok(m, want, where)
-        _verify_sha(fh, entry.get("sha256"), key)
+        _verify_sha(fh, entry.get("sha256"), where)
         return np.asarray(ar.read("array")).reshape(shape)
     if {"data", "indices", "indptr", "shape"} <= keys:
         fmt = "csr"
@@ -452,7 +450,7 @@ def _load_npz(fh, entry: dict, key: str, where: str, want: _Want):
         for m in (data, _vector_1d(ar, "indices", nnz, where, integer=True),
                   _vector_1d(ar, "indptr", major + 1, where, integer=True)):
             _inflation_ok(m, want, where)
-        _verify_sha(fh, entry.get("sha256"), key)
+        _verify_sha(fh, entry.get("sha256"), where)
         indptr = ar.read("indptr").astype(np.int64)
         indices = ar.read("indices").astype(np.int64)
         if indptr[0] != 0 or indptr[-1] != nnz or np.any(np.diff(indptr) < 0):
@@ -470,7 +468,7 @@ def _load_npz(fh, entry: dict, key: str, where: str, want: _Want):
         for m in (data, _vector_1d(ar, "row", nnz, where, integer=True),
                   _vector_1d(ar, "col", nnz, where, integer=True)):
             _inflation_ok(m, want, where)
-        _verify_sha(fh, entry.get("sha256"), key)
+        _verify_sha(fh, entry.get("sha256"), where)
         return _coo_checked(ar.read("row").astype(np.int64), ar.read("col").astype(np.int64),
                             ar.read("data"), shape, where)
     raise FileAdapterError(f"{where}: .npz needs 'array', or csr/csc ('data', 'indices', "
