@@ -99,7 +99,7 @@ def resolve_inside(root: str, rel: str, where: str) -> tuple[str, os.stat_result
             if os.path.isabs(target):
                 parts = _components(target)
                 base = _components(root)
-                if parts[: len(base)] != base or ".." in parts[: len(base)]:
+                if parts[: len(base)] != base:
                     raise _escape(where, rel)
                 cur, parts = root, parts[len(base):]
             else:

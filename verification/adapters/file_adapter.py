@@ -24,15 +24,45 @@ Manifest (format ``refimpl-operators/1``)::
 Operator names, shapes, signs and units are the canonical ones of
 :mod:`verification.adapters.base` and :mod:`verification.adapters.dec`; the only conventions a
 manifest may change are those listed in :data:`CONVENTIONS` (everything else must already be
-canonical, e.g. edge functions in canonical edge order). ``sha256`` is optional; when present
-it is verified.
+canonical, e.g. edge functions in canonical edge order). ``sha256`` is optional (64 hex
+digits, either case); when present it is verified. ``face_field_indices[n=N]`` depends on a
+field the suite chooses and cannot be a file.
 
-Loading never unpickles (``np.load(..., allow_pickle=False)``). Every operator is validated
-when first used: file present, checksum, shape (from the mesh sizes), dtype (real operators
-float64 or exact integers; vertex-bundle operators real or complex), all entries finite, and
-the sparsity pattern (e.g. a Laplacian may only couple vertices that share an edge, a diagonal
-mass must be diagonal). A violation raises :class:`FileAdapterError` naming the file, the
-operator and the first offending entry; the check that asked fails with that message.
+The directory is untrusted input:
+
+- **Paths.** Every ``file`` (vertices, faces, operators; the manifest itself) must be a
+  relative path without ``..`` that resolves, symbolic links included, inside the directory;
+  an absolute path, a ``..`` or a link leading out is refused before anything outside is
+  looked at, with the same message whether its target exists or not
+  (:mod:`verification.adapters._confine`). Only regular files are opened (a FIFO cannot block
+  the run), and only ``.mtx`` and ``.npz``.
+- **Sizes before data.** A Matrix Market header (banner and size line,
+  :mod:`verification.adapters._mtx`) or an ``.npz``'s zip directory and ``.npy`` headers
+  (:mod:`verification.adapters._npz`) give shape and entry count, which are checked against
+  the mesh (an operator's canonical shape; at most :data:`MAX_MESH_ELEMENTS` vertices or
+  faces) before anything is allocated or inflated. An operator file may store at most
+  :data:`MAX_INFLATION` × its expected entries + :data:`SLACK_ENTRIES`; a vertex or face
+  array in an ``.npz`` may inflate at most :data:`MAX_COMPRESSION_RATIO`:1. Memory is then a
+  small multiple of the expected operator or of the file, whatever the headers claim.
+- **Strict content.** Numbers must be plain decimals (no hex, ``1e``, ``1.0.0``, trailing
+  text); an entry given twice (also once per triangle of a symmetric file) is an error, not a
+  sum; complex values where real ones are expected (vertices, real operators) are an error,
+  not truncated; csr/csc/coo index arrays are range-checked; ``.npz`` is read without pickle
+  (object arrays are refused); a manifest nested deeper than :data:`MAX_MANIFEST_DEPTH` or
+  larger than :data:`MAX_MANIFEST_BYTES` is refused.
+- **Nothing echoed.** Messages name the manifest entry, the file, the line or entry and what
+  was expected; they never quote a file's content or any checksum (a mismatch says
+  "sha256 mismatch for <entry>").
+
+Construction reads the manifest, resolves every path and loads the meshes; every operator is
+validated when first used, or all at once by :meth:`FileAdapter.validate_all` (the CLI calls
+it before any check runs): file present, checksum, shape (from the mesh sizes), dtype (real
+operators float64 or exact integers; vertex-bundle operators real or complex), all entries
+finite (NaN allowed only where the protocol uses it: ``face_vertex_holonomy`` at boundary
+vertices), and the sparsity pattern (e.g. a Laplacian may only couple vertices that share an
+edge, a diagonal mass must be diagonal). A violation raises :class:`FileAdapterError` naming
+the file, the operator and the first offending entry; the CLI stops with exit status 2, and a
+check that meets one during a run (a file changed meanwhile) fails with that message.
 
 Operators are looked up by mesh: a queried ``(V, F)`` must equal a manifest mesh (``F``
 exactly, ``V`` to 4 ulp of max|V|). A mesh not in the directory, or an operator the directory
@@ -177,9 +207,16 @@ def _parse_manifest(raw: bytes, name: str, where: str):
     if depth > MAX_MANIFEST_DEPTH:
         raise FileAdapterError(f"{where}: lists/tables nested {depth} deep (at most "
                                f"{MAX_MANIFEST_DEPTH})")
+    def unique_keys(pairs):
+        keys = [k for k, _ in pairs]
+        if len(set(keys)) != len(keys):
+            dup = next(k for k in keys if keys.count(k) > 1)
+            raise FileAdapterError(f"{where}: key {show(dup, 60)} given twice in one table")
+        return dict(pairs)
+
     try:
         if name.endswith(".json"):
-            return json.loads(text)
+            return json.loads(text, object_pairs_hook=unique_keys)
         import tomllib
 
         return tomllib.loads(text)
@@ -316,6 +353,7 @@ class _Want:
     cols: int | None = None
     nnz: int | None = None
     complex_ok: bool = False
+    densify: bool = False  # sparse storage is expanded to a dense array (vertices, faces)
 
     def check(self, shape: tuple[int, int], stored: int, dense: bool, where: str) -> None:
         if self.shape is not None:
@@ -335,7 +373,8 @@ class _Want:
             if not dense and stored > rows * cols:
                 raise FileAdapterError(f"{where}: {stored} entries for a {rows} x {cols} "
                                        "array (some are duplicates)")
-            if not dense and rows * cols > MAX_INFLATION * stored + SLACK_ENTRIES:
+            if self.densify and not dense and \
+                    rows * cols > MAX_INFLATION * stored + SLACK_ENTRIES:
                 raise FileAdapterError(
                     f"{where}: a {rows} x {cols} array stored as {stored} sparse entries: "
                     f"store {self.what} as a dense array")
@@ -497,14 +536,15 @@ def _coo_checked(r, c, v, shape, where: str) -> sp.csr_matrix:
 def load_array(path: Path, sha256: str | None = None):
     """Read ``path`` (.mtx or .npz, no pickle): a csr_matrix for sparse data, else an ndarray.
 
-    The file must be a regular file (not a link) of a readable directory; its size is
-    bounded as for vertex arrays (:data:`MAX_MESH_ELEMENTS` rows, the compression limit)."""
+    The file is read with the same strict readers, its path confined to its own directory;
+    with no expected shape, rows are bounded by :data:`MAX_MESH_ELEMENTS` and compressed
+    members by :data:`MAX_COMPRESSION_RATIO`."""
     path = Path(path)
     if not path.name.endswith((".mtx", ".npz")):
         raise FileAdapterError(f"{path}: neither .mtx nor .npz")
     entry = {"file": path.name, **({"sha256": sha256} if sha256 is not None else {})}
     _check_sha(entry, str(path))
-    want = _Want(path.name)
+    want = _Want(path.name, complex_ok=True)
     return _load(_root(path.parent), entry, str(path), want)
 
 
@@ -694,8 +734,8 @@ class _Mesh:
         for op, e in self.ops.items():  # every path resolved now: an escape fails up front
             if op not in INTEGER_OPERATORS:
                 resolve_inside(root, e["file"], f"{where}.operators[{show(op)}]")
-        V = _load(root, ve, where + ".vertices", _Want("vertices", cols=3))
-        F = _load(root, fe, where + ".faces", _Want("faces", cols=3))
+        V = _load(root, ve, where + ".vertices", _Want("vertices", cols=3, densify=True))
+        F = _load(root, fe, where + ".faces", _Want("faces", cols=3, densify=True))
         V = V.toarray() if sp.issparse(V) else np.asarray(V)
         F = F.toarray() if sp.issparse(F) else np.asarray(F)
         if np.iscomplexobj(V):
