@@ -587,9 +587,10 @@ if DEMO:
     print(refimpl.cotan_laplacian(m).toarray())
     print(refimpl.mass_matrix(m, "galerkin").toarray() * 24)
 
-    here = globals().get("__file__")
-    spot = Path(here).resolve().parents[2] / "shared" / "meshes" / "spot.obj" if here else None
-    if spot is not None and spot.exists():
+    from refimpl import corpus
+
+    spot = corpus.find("spot.obj")
+    if corpus.have("spot.obj", section="spot.obj: comparison with libigl"):
         ms = TriMesh.from_file(spot)
         t0 = time.perf_counter()
         L = refimpl.cotan_laplacian(ms)

@@ -56,8 +56,9 @@ if DEMO:
     from refimpl import face
 
     np.set_printoptions(precision=4, suppress=True)
-    here = globals().get("__file__")
-    MESHES = (Path(here).resolve().parents[2] / "shared" / "meshes") if here else Path("../../shared/meshes")
+    from refimpl import corpus
+
+    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. One vector per face

@@ -51,8 +51,9 @@ if DEMO:
     from refimpl import edge as E
 
     np.set_printoptions(precision=4, suppress=True)
-    here = globals().get("__file__")
-    SHARED = (Path(here).resolve().parents[2] / "shared" / "meshes") if here else None
+    from refimpl import corpus
+
+    SHARED = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. Sampling: the de Rham map

@@ -724,8 +724,9 @@ if DEMO:
     from refimpl.sampling import spread_faces  # well-shaped faces, far apart
     from refimpl.vertex.design import _adjusted_operators, smoothest_field_operators
 
-    here = globals().get("__file__")
-    MESHES = Path(here).resolve().parents[2] / "shared" / "meshes" if here else Path("../shared/meshes")
+    from refimpl import corpus
+
+    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
     def prescribe(m, n, seed=0):
         chi = m.euler_characteristic
@@ -901,8 +902,9 @@ if DEMO:
 
 # %%
 if DEMO:
-    here = globals().get("__file__")
-    MESHES = Path(here).resolve().parents[2] / "shared" / "meshes" if here else Path("../shared/meshes")
+    from refimpl import corpus
+
+    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     smooth = {}
     for name in ("spot.obj", "eight.off"):
         if not (MESHES / name).exists():

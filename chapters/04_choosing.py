@@ -63,8 +63,9 @@ if DEMO:
     from refimpl.vertex import basis
 
     np.set_printoptions(precision=4, suppress=True)
-    here = globals().get("__file__")
-    MESHES = (Path(here).resolve().parents[2] / "shared" / "meshes") if here else Path("../../shared/meshes")
+    from refimpl import corpus
+
+    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
     T_START = time.perf_counter()
     LEVELS = (1, 2, 3, 4)  # icosphere levels for every rate in this chapter

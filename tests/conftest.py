@@ -1,5 +1,6 @@
-"""Shared fixtures: the public mesh corpus lives in ../shared/meshes beside the clone
-(override with REFIMPL_SHARED_MESHES)."""
+"""Shared fixtures: the public mesh corpus, located by refimpl.corpus ($REFIMPL_SHARED_MESHES,
+../shared/meshes beside the clone, or the user cache that `python -m refimpl.corpus fetch`
+fills)."""
 
 import os
 from pathlib import Path
@@ -12,14 +13,14 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import pytest
 
-SHARED_MESHES = Path(
-    os.environ.get("REFIMPL_SHARED_MESHES",
-                   Path(__file__).resolve().parents[1].parent / "shared" / "meshes")
-)
+from refimpl import corpus  # noqa: E402
+
+SHARED_MESHES = corpus.directory() or corpus.search_path()[0]
 
 
 @pytest.fixture(scope="session")
 def shared_meshes() -> Path:
     assert SHARED_MESHES.is_dir(), (
-        f"mesh corpus not found at {SHARED_MESHES}; set REFIMPL_SHARED_MESHES")
+        f"mesh corpus not found in {', '.join(map(str, corpus.search_path()))}; set "
+        "REFIMPL_SHARED_MESHES or run `python -m refimpl.corpus fetch`")
     return SHARED_MESHES

@@ -40,7 +40,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-from refimpl import TriMesh, families, scalar
+from refimpl import corpus, TriMesh, families, scalar
 from refimpl import edge as E
 from refimpl import face as Fc
 from refimpl import vertex as Vx
@@ -49,7 +49,7 @@ from refimpl.sampling import spread_faces, spread_vertices
 from _compare import assert_close, dense  # noqa: E402  (tests/ is on sys.path)
 
 EPS = np.finfo(float).eps
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
+SHARED = corpus.directory() or corpus.search_path()[0]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -60,7 +60,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-from refimpl import TriMesh, ZeroAreaFaceError, TriangleInequalityError, families, scalar
+from refimpl import corpus, TriMesh, ZeroAreaFaceError, TriangleInequalityError, families, scalar
 from refimpl import edge as E
 from refimpl import face as Fc
 from refimpl import vertex as Vx
@@ -69,7 +69,7 @@ from refimpl.sampling import spread_faces, spread_vertices
 from _compare import assert_close, dense  # noqa: E402  (tests/ is on sys.path)
 
 EPS = np.finfo(float).eps
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
+SHARED = corpus.directory() or corpus.search_path()[0]
 SCALES = [1e-6, 1e-3, 1e3, 1e6]
 MACHINE = 200 * EPS  # assembled operators: sums of a few dozen rounded terms per entry
 T_SIZE = 1e3

@@ -36,6 +36,7 @@ from .corpus import (
     family_case,
     file_case,
     shared_mesh_dir,
+    unavailable_shared,
 )
 from .adapters.file_adapter import FileAdapterError
 from .adapters.spec import factory_for
@@ -190,6 +191,11 @@ def main(argv: list[str] | None = None) -> int:
         options["scheduler"] = args.scheduler
     if not (args.mesh or args.family):
         options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
+        options["unavailable_meshes"] = unavailable_shared(args.quick)
+        if options["unavailable_meshes"]:
+            print("refimpl-verify: shared meshes unavailable (not checked): "
+                  + ", ".join(options["unavailable_meshes"])
+                  + "; get them with `python -m refimpl.corpus fetch`", file=sys.stderr)
     payload = build_payload(results, refimpl_version=reference.version if reference else
                             "unavailable", options=options,
                             argv=["refimpl-verify", *(sys.argv[1:] if argv is None else argv)])

@@ -87,11 +87,27 @@ INVALID_SHARED_MESHES: dict[str, str] = {
 
 
 def shared_mesh_dir() -> Path:
-    """``$REFIMPL_SHARED_MESHES`` or ``<repo>/../shared/meshes``."""
-    env = os.environ.get("REFIMPL_SHARED_MESHES")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parent.parent.parent / "shared" / "meshes"
+    """The folder of the shared meshes, located by :mod:`refimpl.corpus` (the first of
+    ``$REFIMPL_SHARED_MESHES``, ``<repo>/../shared/meshes`` and the user cache that holds a
+    corpus mesh; the first of them if none does)."""
+    from refimpl import corpus
+
+    return corpus.directory() or corpus.search_path()[0]
+
+
+def _default_shared_names(quick: bool) -> list[str]:
+    if quick:
+        return ["decimated-knight.off", "spot.obj", "annulus.obj"]
+    return list(SHARED_MESHES)
+
+
+def unavailable_shared(quick: bool) -> list[str]:
+    """Shared meshes of the default sweep that are in none of the corpus locations (they are
+    reported as unavailable, not run and not failed; ``python -m refimpl.corpus fetch`` gets
+    them)."""
+    from refimpl import corpus
+
+    return [n for n in _default_shared_names(quick) if corpus.find(n) is None]
 
 
 @dataclass(frozen=True)
@@ -193,10 +209,14 @@ def _trimesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def file_case(path: str | os.PathLike) -> MeshCase:
-    """A case for a mesh file. Known shared meshes (matched by file name) get the manifest's
-    expected topology and load options; other files get no expected topology."""
+    """A case for a mesh file. A known shared mesh, recognised by its content (the SHA-256
+    pinned in :mod:`refimpl.corpus`, not its file name), gets the manifest's expected topology
+    and load options; any other file gets none of them and is loaded as is."""
+    from refimpl import corpus
+
     path = Path(path)
-    known = SHARED_MESHES.get(path.name)
+    info = corpus.identify(path)
+    known = SHARED_MESHES.get(info.name) if info is not None else None
     opts = dict(known.load_options) if known else {}
 
     def loader():
@@ -266,12 +286,12 @@ def available_families(quick: bool) -> tuple[list[Family], list[Family]]:
 
 
 def default_cases(quick: bool) -> list[MeshCase]:
-    """The default sweep: every valid shared mesh (quick: three small ones) plus the families."""
-    names = list(SHARED_MESHES)
-    if quick:
-        names = ["decimated-knight.off", "spot.obj", "annulus.obj"]
-    d = shared_mesh_dir()
-    cases = [file_case(d / n) for n in names]
+    """The default sweep: every valid shared mesh that is available (quick: three small ones;
+    see :func:`unavailable_shared` for the others) plus the families."""
+    from refimpl import corpus
+
+    cases = [file_case(corpus.find(n)) for n in _default_shared_names(quick)
+             if corpus.find(n) is not None]
     cases += [family_case(f) for f in available_families(quick)[0]]
     return cases
 
