@@ -129,7 +129,10 @@ if DEMO:
 
     V_tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
     F_tri = np.array([[0, 1, 2]])
+    # solution of exercise E02: cotan_laplacian (removed in the student notebook)
+    ### BEGIN SOLUTION
     L = refimpl.cotan_laplacian(TriMesh(V_tri, F_tri))
+    ### END SOLUTION
     print(type(L).__name__, L.toarray())
     print("-igl.cotmatrix:", (-igl.cotmatrix(V_tri, F_tri)).toarray())
 

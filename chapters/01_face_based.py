@@ -56,9 +56,9 @@ if DEMO:
     from refimpl import face
 
     np.set_printoptions(precision=4, suppress=True)
-    from refimpl import corpus
+    from refimpl.corpus import folder, have
 
-    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. One vector per face
@@ -279,6 +279,8 @@ if DEMO:
 
     rows_par = []
     for name in ("decimated-knight.off", "kitten.obj", "eight.off", "camelhead.off"):
+        if not have(name, section='§2 parity with libigl'):
+            continue
         m = TriMesh.from_file(MESHES / name)
         V_, F_ = np.array(m.V), np.array(m.F)
         _, uE, EMAP = igl.unique_edge_map(F_)[:3]
@@ -306,7 +308,7 @@ if DEMO:
 # "stream" fields; for a conforming `f` they are tangent to the level lines.
 
 # %%
-if DEMO:
+if DEMO and have('kitten.obj', section='§2 G_cr A = G on kitten'):
     m = TriMesh.from_file(MESHES / "kitten.obj")
     G, Gcr, A = face.gradient_operator(m), face.cr_gradient_operator(m), face.averaging_operator(m)
     print("max|G_cr A - G| / max|G| =", abs(Gcr @ A - G).max() / abs(G).max())
@@ -387,6 +389,8 @@ if DEMO:
     print(f"{'mesh':14s} {'curl_e G':>9s} {'curl_v Gcr':>10s} {'div_v J Gcr':>11s} {'A^T Le A-L':>10s}"
           f" {'A^T div_e-div_v':>15s} {'max|Gcr^T M J Gcr|':>19s}")
     for name in ("kitten.obj", "eight.off", "fertility.off", "circle.obj"):
+        if not have(name, section='§3 identities'):
+            continue
         m = TriMesh.from_file(MESHES / name)
         G, Gcr, J, A = (face.gradient_operator(m), face.cr_gradient_operator(m),
                         face.rotation_operator(m), face.averaging_operator(m))
@@ -505,6 +509,8 @@ if DEMO:
               ("stanford-bunny.obj", {"remove_unreferenced": True})]
     print(f"{'mesh':20s} {'g':>2s} {'b':>2s} {'expected':>8s} {'tangential':>10s} {'normal':>7s} {'next/last':>9s}")
     for name, kw in corpus:
+        if not have(name, section='§4 harmonic dimensions'):
+            continue
         m = TriMesh.from_file(MESHES / name, **kw)
         found = []
         for bc_ in ("tangential", "normal"):
@@ -529,7 +535,7 @@ if DEMO:
 # ```
 
 # %%
-if DEMO:
+if DEMO and have('spot.obj', section='§4 Fig. 3 on spot'):
     import os
 
     import pyvista as pv
@@ -578,7 +584,7 @@ if DEMO:
 # in Eq. 7. They circulate around the two handles and through the two holes.
 
 # %%
-if DEMO:
+if DEMO and have('eight.off', section='§4 harmonic fields of a genus-2 surface'):
     eight = TriMesh.from_file(MESHES / "eight.off")
     H8 = face.harmonic_basis(eight)
     gram = np.einsum("afc,bfc,f->ab", H8, H8, eight.face_areas)

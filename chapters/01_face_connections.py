@@ -41,9 +41,9 @@ if DEMO:
     from refimpl import face
 
     np.set_printoptions(precision=4, suppress=True)
-    from refimpl import corpus
+    from refimpl.corpus import folder, have
 
-    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. Dual edges and the hinge map
@@ -186,11 +186,16 @@ if DEMO:
     closed = [("decimated-knight.off", 0), ("spot.obj", 0), ("kitten.obj", 1), ("eight.off", 2),
               ("3holes.off", 3), ("fertility.off", 4)]
     with_boundary = ["circle.obj", "annulus.obj", "camelhead.off"]
-    meshes = {name: TriMesh.from_file(MESHES / name) for name, _ in closed}
-    meshes.update({name: TriMesh.from_file(MESHES / name) for name in with_boundary})
+    meshes = {name: TriMesh.from_file(MESHES / name) for name, _ in closed
+              if have(name, section=f"§2–9 rows for {name}")}
+    meshes.update({name: TriMesh.from_file(MESHES / name) for name in with_boundary
+                   if have(name, section=f"§2–3 rows for {name}")})
     print(f"{'mesh':22s} {'nF':>6s} {'chi':>4s} {'max|wrap(H-kappa)|':>20s} {'sum of lifts m_v':>17s}")
     for name, m in meshes.items():
+        # solution of exercise E09: face_vertex_holonomy (removed in the student notebook)
+        ### BEGIN SOLUTION
         H = face.vertex_holonomy(m)
+        ### END SOLUTION
         inner = ~np.asarray(m.is_boundary_vertex)
         res = np.abs(face.holonomy_residual(m)[inner]).max()
         lift = np.rint((H[inner] - m.angle_defects[inner]) / (2 * np.pi)).astype(int).sum()
@@ -211,7 +216,7 @@ if DEMO:
 # fan (blue: start, red: after the full turn).
 
 # %%
-if DEMO:
+if DEMO and have('spot.obj', section='§2 the holonomy loop on spot'):
     spot = meshes["spot.obj"]
     v0 = int(np.argmax(np.abs(spot.angle_defects)))
     ring = np.asarray(spot.one_ring_faces)[spot.one_ring_offsets[v0]:spot.one_ring_offsets[v0 + 1]]
@@ -364,7 +369,7 @@ if DEMO:
 # singular vertices: index `+1/4` in red, `−1/4` in blue.
 
 # %%
-if DEMO:
+if DEMO and have('eight.off', section='§6 the smoothest cross field on eight.off'):
     def draw_rosy(m, u, n, idx, path, every=2, title=""):
         faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
         surf = pv.PolyData(np.array(m.V), faces_pv)
@@ -423,7 +428,7 @@ if DEMO:
 # per dual edge, e.g. index 3/4 of a cross field at a valence-5 vertex).
 
 # %%
-if DEMO:
+if DEMO and have('eight.off', section='§7 trivial connection on eight.off'):
     try:
         face.trivial_connection(eight, {0: Fraction(1, 4)}, n=4)
     except face.IndexSumError as exc:
@@ -462,6 +467,8 @@ if DEMO:
           + f" {'trivial':>8s}")
     PH = {}
     for name, g in closed:
+        if name not in meshes:  # not in the corpus here (reported above)
+            continue
         m = meshes[name]
         w = weights_for(m)
         sums = []
@@ -497,6 +504,8 @@ if DEMO:
     print(f"{'mesh':22s} {'chi':>4s} {'#sing':>6s} {'same set':>9s} {'equal mod 1':>12s} "
           f"{'igl values':>12s} {'igl sum/4':>10s} {'ours sum/4':>11s}")
     for name, _ in closed:
+        if name not in meshes:  # not in the corpus here (reported above)
+            continue
         m = meshes[name]
         u, _ = face.smoothest_field(m, 4, weights=weights_for(m))
         ours = face.index_numerators(m, u, 4)

@@ -51,9 +51,9 @@ if DEMO:
     from refimpl import edge as E
 
     np.set_printoptions(precision=4, suppress=True)
-    from refimpl import corpus
+    from refimpl.corpus import folder, have
 
-    SHARED = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    SHARED = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. Sampling: the de Rham map
@@ -337,7 +337,10 @@ if DEMO:
     bump = families.delaunay_sphere(2000, seed=2)  # irregular, Delaunay (⋆1 > 0)
     rng = np.random.default_rng(1)
     f, c, b = (rng.normal(size=n) for n in (bump.n_vertices, bump.n_edges, bump.n_faces))
+    # solution of exercises E11, E12: d0, d1, star0, star1, star2 (removed in the student notebook)
+    ### BEGIN SOLUTION
     D0, D1, S0, S1, S2 = E.d0(bump), E.d1(bump), E.star0(bump), E.star1(bump), E.star2(bump)
+    ### END SOLUTION
     L = refimpl.cotan_laplacian(bump)
     Linv0 = sps.diags(1.0 / S0.diagonal()) @ L
     rows = [
@@ -396,7 +399,7 @@ if DEMO:
 # ```
 
 # %%
-if DEMO:
+if DEMO and have('eight.off', section='§6 Hodge decomposition on eight.off'):
     eight = TriMesh.from_file(SHARED / "eight.off")
     print(eight, " ⋆1 > 0:", bool((E.star1(eight).diagonal() > 0).all()))
     cen = eight.V[eight.F].mean(axis=1)
@@ -416,6 +419,8 @@ if DEMO:
           f"{abs(E.d1(eight) @ dec8.exact).max():.1e} {abs(E.delta1(eight) @ dec8.coexact).max():.1e}",
           f"{abs(E.d1(eight) @ dec8.harmonic).max():.1e} {abs(E.delta1(eight) @ dec8.harmonic).max():.1e}")
 
+# %%
+if DEMO:
     def vertex_field(m, c):
         """Whitney field averaged at vertices (for drawing only), tangent to the vertex normal."""
         acc = np.zeros((m.n_vertices, 3))
@@ -457,6 +462,9 @@ if DEMO:
         p.close()
         return path
 
+
+# %%
+if DEMO and have("eight.off", section="§6 pictures on eight.off"):
     H8 = E.harmonic_basis(eight)
     print("written", streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
                                  FIG / "02_harmonic_eight.png"))
@@ -466,7 +474,7 @@ if DEMO:
 # %% [markdown]
 # ## 7. Rates, computed live
 #
-# Errors against the analytic ground truth of DESIGN.md over four levels (the
+# Errors against the analytic ground truth of `docs/ground_truth.md` over four levels (the
 # tests assert the same rates over the same levels):
 #
 # * de Rham + Whitney interpolation of a nonlinear field, L2 error: O(h);
@@ -581,7 +589,7 @@ if DEMO:
 # ```
 
 # %%
-if DEMO:
+if DEMO and have('spot.obj', 'camelhead.off', section='§8 design on spot and camelhead'):
     spot = TriMesh.from_file(SHARED / "spot.obj")
     top = int(np.argmax(spot.V[:, 1]))
     low = int(np.argmin(spot.V[:, 1]))
@@ -859,6 +867,8 @@ if DEMO:
 # %%
 if DEMO:
     for name in ("spot.obj", "3holes.off", "fertility.off", "eight.off", "kitten.obj"):
+        if not have(name, section='§9 ⋆1 signs'):
+            continue
         m = TriMesh.from_file(SHARED / name)
         print(f"{name:16s} edges with circumcentric ⋆1 <= 0: {int((E.star1(m).diagonal() <= 0).sum())}"
               f" of {m.n_edges}")

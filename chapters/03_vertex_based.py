@@ -116,7 +116,10 @@ if DEMO:
     for name, mesh in [("icosphere(2)", families.icosphere(2)),
                        ("torus", families.torus(1.0, 0.4, 24, 12)),
                        ("flat disk", families.flat_disk(6))]:
+        # solution of exercise E13: vertex_face_curvature (removed in the student notebook)
+        ### BEGIN SOLUTION
         K = vertex.face_curvature(mesh)
+        ### END SOLUTION
         rho = vertex.half_edge_transport(mesh)
         gap = np.abs(vertex.wrap_angle(rho.sum(axis=1) - K)).max()
         print(f"{name:13s} Σ K_t / 2π = {K.sum() / (2 * np.pi):+.12f}  (χ = {mesh.euler_characteristic})",
@@ -133,7 +136,7 @@ if DEMO:
 # agree with the edge transport: `τ_ij = ρ_ij + a_j − a_i` (mod 2π), so
 # `τ_0 + τ_1 + τ_2 = K_t`: the circulation of `η_t` is the face's curvature.
 #
-# Following DESIGN.md we spread the curvature uniformly: `τ_k = K_t / 3` (for
+# Following `docs/ground_truth.md` we spread the curvature uniformly: `τ_k = K_t / 3` (for
 # the n-th power, `n K_t / 3`). The transitions `a_v` are then fixed up to one
 # constant per face (the face frame's own phase). Energies and matrices do not
 # depend on it, but a field *read in the face frame* (an orientation, a
@@ -202,7 +205,7 @@ ray
 
 # %% [markdown]
 # So `∫_{p_i→p} η_t = τ_ij φ_j − τ_ki φ_k`; with the uniform choice
-# `(K_t/3)(φ_j − φ_k)`, which is DESIGN.md's phase.
+# `(K_t/3)(φ_j − φ_k)`, which is the phase of `docs/ground_truth.md`.
 #
 # ## 3. The basis Ψ_i and its covariant derivative (§2.3, §3.1)
 #
@@ -517,7 +520,7 @@ for a in range(3):
 print("phase of (a, a+1): exp(−iρ) · exp(i K φ_(a+2)) for every τ")
 
 # %% [markdown]
-# ## 4. The sphere spectrum (§4.3, DESIGN.md)
+# ## 4. The sphere spectrum (§4.3, `docs/ground_truth.md`)
 #
 # On the unit sphere the Bochner Laplacian of the n-th power of the tangent
 # bundle has eigenvalues `l(l+1) − n²` for `l ≥ n`, each with complex
@@ -559,7 +562,7 @@ if DEMO:
         print("   fitted rates:", np.round(rates, 3))
 
 # %% [markdown]
-# The rates are 2 for every cluster and every n. The warning of DESIGN.md is
+# The rates are 2 for every cluster and every n. The warning of `docs/ground_truth.md` is
 # easy to reproduce: with the plain real P1 mass (no transport phase) the same
 # Laplacian gives a smallest eigenvalue that does not converge to `n`.
 
@@ -724,9 +727,9 @@ if DEMO:
     from refimpl.sampling import spread_faces  # well-shaped faces, far apart
     from refimpl.vertex.design import _adjusted_operators, smoothest_field_operators
 
-    from refimpl import corpus
+    from refimpl.corpus import folder, have
 
-    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
     def prescribe(m, n, seed=0):
         chi = m.euler_characteristic
@@ -743,7 +746,7 @@ if DEMO:
           f"{'exact free':>10s} | {'|hol|':>7s} {'max|ξ|':>6s} {'exact':>5s}  Σ index")
     for name, ns in (("kitten.obj", (1, 4)), ("eight.off", (1, 4)), ("3holes.off", (1, 4)),
                      ("fertility.off", (1, 2))):
-        if not (MESHES / name).exists():
+        if not have(name, section=f"§7 singularities on {name}"):
             continue
         m = TriMesh.from_file(MESHES / name)
         area = m.face_areas.sum()
@@ -902,12 +905,12 @@ if DEMO:
 
 # %%
 if DEMO:
-    from refimpl import corpus
+    from refimpl.corpus import folder, have
 
-    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     smooth = {}
     for name in ("spot.obj", "eight.off"):
-        if not (MESHES / name).exists():
+        if not have(name, section=f"§7 smoothest fields on {name}"):
             continue
         m = TriMesh.from_file(MESHES / name)
         for n in ((1, 2, 4, 6) if name == "spot.obj" else (1, 2)):  # genus 2: keep the book fast

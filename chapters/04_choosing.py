@@ -43,6 +43,12 @@ from refimpl.codegen import emit
 
 CHAPTER = "chapters/04_choosing.py"
 DEMO = not emit.codegen_only()
+if DEMO:
+    from refimpl.corpus import have
+
+    # Every measurement below runs on the corpus meshes eight.off and spot.obj (or compares
+    # with them): without them the chapter is skipped as a whole, and says so.
+    DEMO = have("eight.off", "spot.obj", section="04: every measured section")
 
 if DEMO:
     import os
@@ -63,9 +69,9 @@ if DEMO:
     from refimpl.vertex import basis
 
     np.set_printoptions(precision=4, suppress=True)
-    from refimpl import corpus
+    from refimpl.corpus import folder
 
-    MESHES = corpus.folder()  # the mesh corpus, wherever refimpl.corpus finds each file
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
     T_START = time.perf_counter()
     LEVELS = (1, 2, 3, 4)  # icosphere levels for every rate in this chapter
@@ -713,7 +719,7 @@ if DEMO:
 # dual-edge weights, Part I §6) and `refimpl.vertex.smoothest_field` (the
 # eigenproblem of Part III §4.3 with the Bochner Laplacian of the 4th power
 # bundle) minimize a quadratic energy of the 4th power of the field; on the
-# unit sphere both eigenvalues should tend to `n = 4` (DESIGN.md). We fit the
+# unit sphere both eigenvalues should tend to `n = 4` (`docs/ground_truth.md`). We fit the
 # rate on icospheres 2–5 (on icosphere(1) the face eigenvalue, 4.018, is
 # pre-asymptotic: it is closer to 4 than on icosphere(2)), then run both on `eight.off` (χ = −2) and compare the
 # eigenvalue, the singularities (indices per vertex for the face field, per

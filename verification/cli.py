@@ -105,6 +105,7 @@ def print_list(out=None) -> None:
 SUBCOMMANDS = {
     "export-golden": "write refimpl's operators for the bundled meshes (see verification.golden)",
     "selftest": "run the suite on refimpl with seeded defects (see verification.selftest)",
+    "grade": "grade a student package of the course (see verification.grade)",
 }
 
 
@@ -114,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
         from .golden import main as golden_main
 
         return golden_main(argv[1:])
+    if argv and argv[0] == "grade":
+        from .grade import main as grade_main
+
+        return grade_main(argv[1:])
     if argv and argv[0] == "selftest":
         from .selftest import main as selftest_main
 
