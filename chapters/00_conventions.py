@@ -28,6 +28,23 @@
 # every cell. `tools/regen.py` runs it with `REFIMPL_CODEGEN_ONLY=1`, which
 # skips the demonstration cells and keeps only the derivation and the emitter.
 
+# %% [markdown]
+# **Learning goals.** The array, edge, sign, frame and unit conventions every later
+# chapter uses; the P1 element derived in sympy (mass, cotan stiffness) and the kernels
+# emitted from it.
+#
+# **Prerequisites.** Linear algebra, sparse matrices in scipy; chapter 00 · Primer.
+#
+# **Time.** Reading about 31 minutes (2468 words of prose at 120 words a minute and 317
+# lines of code at 30 a minute); running it takes 40 s as a script without the mesh corpus
+# (measured on a shared 2-core machine).
+#
+# **Exercises.** E01 The consistent P1 mass matrix (6 points, §5); E02 The cotan Laplacian
+# (positive semi-definite) (8 points, §3); E03 Lumped masses: barycentric, Voronoi and
+# mixed dual areas (8 points, §8); E05 Topology: χ, components, boundary loops, genus (8
+# points, §2). About 45 minutes each; list and hints in `docs/exercises.md`, grading with
+# `python -m verification grade`.
+
 # %%
 import sympy as sp
 

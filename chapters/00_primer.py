@@ -33,6 +33,20 @@
 # assertions below are the proofs, and `tests/test_conventions.py` re-runs this
 # chapter.
 
+# %% [markdown]
+# **Learning goals.** The four parts of the covariant derivative (Eq. 4), the holomorphic
+# and anti-holomorphic split, the energy identities of Eq. 5–6, each checked symbolically
+# in the plane.
+#
+# **Prerequisites.** Multivariable calculus, complex numbers; Introduction §3 of the
+# notes.
+#
+# **Time.** Reading about 12 minutes (1095 words of prose at 120 words a minute and 94
+# lines of code at 30 a minute); running it takes 47 s as a script without the mesh corpus
+# (measured on a shared 2-core machine).
+#
+# **Exercises.** none graded in this chapter (see `docs/exercises.md`).
+
 # %%
 import itertools
 

@@ -37,6 +37,23 @@
 # `tools/regen.py` runs this file with `REFIMPL_CODEGEN_ONLY=1`: then only the
 # derivation of the Crouzeix–Raviart element (§2) and the emitter run.
 
+# %% [markdown]
+# **Learning goals.** Piecewise-constant face fields, the P1 and Crouzeix–Raviart
+# gradients, divergence and curl, the Hodge–Helmholtz decomposition with mixed elements
+# and the harmonic dimension 2g.
+#
+# **Prerequisites.** Chapter 00 · Conventions (P1 element, cotan Laplacian); notes Part I
+# §1–4.
+#
+# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319
+# lines of code at 30 a minute); running it takes 112 s as a script without the mesh
+# corpus (measured on a shared 2-core machine).
+#
+# **Exercises.** E06 The P1 gradient, constant per face (8 points, §2); E07 The
+# Crouzeix–Raviart gradient and the Hodge–Helmholtz decomposition (8 points, §4); E08
+# Crouzeix–Raviart stiffness and mass (Eq. 10) (6 points, §3). About 45 minutes each; list
+# and hints in `docs/exercises.md`, grading with `python -m verification grade`.
+
 # %%
 import sympy as sp
 

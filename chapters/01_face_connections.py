@@ -24,6 +24,22 @@
 # The chapter emits no kernel: under `REFIMPL_CODEGEN_ONLY=1` (what
 # `tools/regen.py` sets) it imports one module and stops, writing nothing.
 
+# %% [markdown]
+# **Learning goals.** The discrete Levi-Civita connection by hinge maps, holonomy = angle
+# defect, tree–cotree generators, n-direction fields, indices and Poincaré–Hopf, smoothest
+# fields and trivial connections.
+#
+# **Prerequisites.** Chapter 01 · face-based fields; notes Part I §5–7.
+#
+# **Time.** Reading about 27 minutes (2291 words of prose at 120 words a minute and 247
+# lines of code at 30 a minute); running it takes 41 s as a script without the mesh corpus
+# (measured on a shared 2-core machine).
+#
+# **Exercises.** E04 The angle defect and discrete Gauss–Bonnet (6 points, §2); E09
+# Holonomy of the discrete Levi-Civita connection (6 points, §1); E10 The smoothest face
+# n-direction field (8 points, §6). About 45 minutes each; list and hints in
+# `docs/exercises.md`, grading with `python -m verification grade`.
+
 # %%
 from refimpl.codegen import emit
 

@@ -31,6 +31,22 @@
 # `tools/regen.py` runs this file with `REFIMPL_CODEGEN_ONLY=1`; then only the
 # derivation and the emitter run and every picture and table is skipped.
 
+# %% [markdown]
+# **Learning goals.** Discrete 1-forms: the de Rham map, Whitney interpolation derived, d,
+# ⋆, δ and the Hodge Laplacian, the Hodge decomposition on a genus-2 surface, rates, and
+# the design of Fisher et al. 2007.
+#
+# **Prerequisites.** Chapter 00 · Conventions; exterior calculus at the level of notes
+# Part II §1–3.
+#
+# **Time.** Reading about 40 minutes (2831 words of prose at 120 words a minute and 488
+# lines of code at 30 a minute); running it takes 178 s as a script without the mesh
+# corpus (measured on a shared 2-core machine).
+#
+# **Exercises.** E11 The exterior derivatives d0 and d1 (6 points, §5); E12 The Hodge
+# stars ⋆0, ⋆1, ⋆2 (8 points, §5). About 45 minutes each; list and hints in
+# `docs/exercises.md`, grading with `python -m verification grade`.
+
 # %%
 import sympy as sp
 

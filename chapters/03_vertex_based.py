@@ -37,6 +37,23 @@
 # `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) skips every cell that
 # does not feed the emitter.
 
+# %% [markdown]
+# **Learning goals.** Vertex tangent planes and the simplicial connection, curvature per
+# face, the basis Ψ and its element integrals, the Bochner Laplacian and its sphere
+# spectrum, smoothest n-direction fields with singularities and strokes.
+#
+# **Prerequisites.** Chapters 00 and 01 · face connections; notes Part III.
+#
+# **Time.** Reading about 51 minutes (4264 words of prose at 120 words a minute and 472
+# lines of code at 30 a minute); running it takes 117 s as a script without the mesh
+# corpus (measured on a shared 2-core machine).
+#
+# **Exercises.** E13 The simplicial connection: curvature and connection Laplacian (8
+# points, §2); E14 A Bochner element integral: the vertex Galerkin mass (6 points, §3);
+# E15 The smoothest vertex n-direction field and its singularities (6 points, §7). About
+# 45 minutes each; list and hints in `docs/exercises.md`, grading with `python -m
+# verification grade`.
+
 # %%
 import sympy as sp
 

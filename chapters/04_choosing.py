@@ -38,6 +38,18 @@
 # `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) it stops after the
 # first cell.
 
+# %% [markdown]
+# **Learning goals.** The three representations measured side by side: degrees of freedom,
+# continuity, Hodge decompositions, spectra, smoothest 4-direction fields and cost.
+#
+# **Prerequisites.** Chapters 01–03.
+#
+# **Time.** Reading about 41 minutes (2578 words of prose at 120 words a minute and 592
+# lines of code at 30 a minute); running it takes 10 s as a script without the mesh corpus
+# (measured on a shared 2-core machine).
+#
+# **Exercises.** none graded in this chapter (see `docs/exercises.md`).
+
 # %%
 from refimpl.codegen import emit
 

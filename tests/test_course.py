@@ -11,6 +11,7 @@ REFIMPL_COURSE_FULL=1 also grades every other exercise under one defect.
 from __future__ import annotations
 
 import ast
+import re
 import csv
 import inspect
 import json
@@ -213,3 +214,19 @@ def test_a_hanging_function_fails_its_checks_by_the_time_limit(tmp_path):
                        ModuleImplementation(load_module(p, "hanging_student")), check_seconds=0.5)
     assert g.points == 0
     assert all("time limit of 0.5 s exceeded" in f for f in g.feedback), g.feedback
+
+
+def test_exercises_index_page_is_current():
+    assert (REPO / "docs" / "exercises.md").read_text(encoding="utf-8") == B.exercises_index()
+
+
+def test_every_chapter_front_matter_lists_its_exercises():
+    from refimpl.course.catalog import by_chapter
+
+    for p in sorted((REPO / "chapters").glob("[0-9][0-9]_*.py")):
+        text = p.read_text(encoding="utf-8")
+        head = text[: text.index("# %%", text.index("**Learning goals.**"))]
+        for k in ("**Learning goals.**", "**Prerequisites.**", "**Time.**", "**Exercises.**"):
+            assert k in head, (p.name, k)
+        listed = set(re.findall(r"\bE\d\d\b", head))
+        assert listed == {e.id for e in by_chapter().get(p.stem, [])}, p.name

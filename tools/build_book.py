@@ -348,7 +348,7 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
         os.environ.pop(var, None)
     os.environ["JUPYTER_PATH"] = jupyter_dir
     nb = jupytext.reads(text, fmt="py:percent")
-    # Chapters find the shared meshes from __file__, as when run as scripts (tools/regen.py,
+    # __file__ is set as when a chapter runs as a script (tools/regen.py,
     # the tests): a hidden first cell sets it, and is removed again before rendering.
     # It also silences tqdm.auto's notice that ipywidgets is missing: a fact about this kernel,
     # not about the chapter, and it would otherwise be printed into the page.
