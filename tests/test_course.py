@@ -28,8 +28,9 @@ from refimpl.course import build as B
 from refimpl.course import solutions
 from refimpl.course.catalog import EXERCISES
 from verification.exercises import (ExerciseImplementation, ModuleImplementation,
-                                    exercise_checks, grade_exercise, load_module, uses)
-from verification.selftest import DEFECTS, make_defect
+                                    defect_student, exercise_checks, grade_exercise,
+                                    load_module, uses)
+from verification.selftest import DEFECTS
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -151,7 +152,7 @@ def test_reference_solutions_score_100_percent(tmp_path):
 @pytest.mark.parametrize("defect", DEFECTS, ids=lambda d: d.name)
 def test_each_seeded_defect_loses_points_on_its_own_exercise(defect):
     (own,) = [e for e in EXERCISES if set(defect.operators) & set(e.operators)]
-    g = grade_exercise(own, make_defect(defect.name), check_seconds=LIMIT)
+    g = grade_exercise(own, defect_student(defect.name), check_seconds=LIMIT)
     assert g.points < g.max_points, g.feedback
     assert g.feedback and "all" not in g.feedback[0]
     assert not any("time limit" in f for f in g.feedback), g.feedback
@@ -179,7 +180,7 @@ def test_routing_a_defect_reaches_no_other_exercise():
 
     cache = {}
     for d in DEFECTS:
-        bad = make_defect(d.name)
+        bad = defect_student(d.name)
         for e in EXERCISES:
             if set(d.operators) & set(e.operators):
                 continue
@@ -198,7 +199,7 @@ def test_routing_a_defect_reaches_no_other_exercise():
 @pytest.mark.skipif(os.environ.get("REFIMPL_COURSE_FULL", "") in ("", "0"),
                     reason="grades all 15 exercises once more (minutes): REFIMPL_COURSE_FULL=1")
 def test_one_defect_costs_nothing_elsewhere():
-    bad = make_defect("d1-face-edge-off-by-one")
+    bad = defect_student("d1-face-edge-off-by-one")
     for e in EXERCISES:
         g = grade_exercise(e, bad, check_seconds=LIMIT)
         assert (g.points < g.max_points) == (e.id == "E11"), (e.id, g.feedback[:3])

@@ -397,3 +397,11 @@ def _run_study(ctx, check, impl, params, limit) -> list[Result]:
         return [check.error(label, impl.name, params, exc)]
     except Exception as exc:  # noqa: BLE001
         return [check.error(label, impl.name, params, exc)]
+
+
+def defect_student(name: str) -> Implementation:
+    """A "student" whose every answer is refimpl's except the operators corrupted by the seeded
+    defect ``name`` of :mod:`verification.selftest` (the grader's own tests grade these)."""
+    from .selftest import DEFECTS_BY_NAME, make_defect
+
+    return ExerciseImplementation(make_defect(name), DEFECTS_BY_NAME[name].operators)

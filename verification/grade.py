@@ -37,13 +37,11 @@ def _solutions_path() -> Path:
 def _one(module_path: str, ex_id: str, check_seconds: float, defect: str | None) -> dict:
     from refimpl.course.catalog import BY_ID
 
-    from .exercises import ModuleImplementation, grade_exercise, load_module
+    from .exercises import ModuleImplementation, defect_student, grade_exercise, load_module
 
     ex = BY_ID[ex_id]
     if defect:
-        from .selftest import make_defect
-
-        student = make_defect(defect)
+        student = defect_student(defect)
     else:
         try:
             student = ModuleImplementation(load_module(module_path))
