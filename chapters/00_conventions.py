@@ -37,7 +37,8 @@
 #
 # **Time.** Reading about 31 minutes (2468 words of prose at 120 words a minute and 317
 # lines of code at 30 a minute); running it takes 40 s as a script without the mesh corpus
-# (measured on a shared 2-core machine).
+# and 58 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
 #
 # **Exercises.** E01 The consistent P1 mass matrix (6 points, §5); E02 The cotan Laplacian
 # (positive semi-definite) (8 points, §3); E03 Lumped masses: barycentric, Voronoi and

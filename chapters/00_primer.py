@@ -43,7 +43,8 @@
 #
 # **Time.** Reading about 12 minutes (1095 words of prose at 120 words a minute and 94
 # lines of code at 30 a minute); running it takes 47 s as a script without the mesh corpus
-# (measured on a shared 2-core machine).
+# and 52 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
 #
 # **Exercises.** none graded in this chapter (see `docs/exercises.md`).
 

@@ -33,7 +33,8 @@
 #
 # **Time.** Reading about 27 minutes (2291 words of prose at 120 words a minute and 247
 # lines of code at 30 a minute); running it takes 41 s as a script without the mesh corpus
-# (measured on a shared 2-core machine).
+# and 111 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
 #
 # **Exercises.** E04 The angle defect and discrete Gauss–Bonnet (6 points, §2); E09
 # Holonomy of the discrete Levi-Civita connection (6 points, §1); E10 The smoothest face

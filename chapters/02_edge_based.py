@@ -41,7 +41,8 @@
 #
 # **Time.** Reading about 40 minutes (2831 words of prose at 120 words a minute and 488
 # lines of code at 30 a minute); running it takes 178 s as a script without the mesh
-# corpus (measured on a shared 2-core machine).
+# corpus and 307 s with it (measured on a shared 2-core machine under heavy load, so an
+# upper bound).
 #
 # **Exercises.** E11 The exterior derivatives d0 and d1 (6 points, §5); E12 The Hodge
 # stars ⋆0, ⋆1, ⋆2 (8 points, §5). About 45 minutes each; list and hints in

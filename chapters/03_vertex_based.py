@@ -46,7 +46,8 @@
 #
 # **Time.** Reading about 51 minutes (4264 words of prose at 120 words a minute and 472
 # lines of code at 30 a minute); running it takes 117 s as a script without the mesh
-# corpus (measured on a shared 2-core machine).
+# corpus and 387 s with it (measured on a shared 2-core machine under heavy load, so an
+# upper bound).
 #
 # **Exercises.** E13 The simplicial connection: curvature and connection Laplacian (8
 # points, §2); E14 A Bochner element integral: the vertex Galerkin mass (6 points, §3);

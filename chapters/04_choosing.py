@@ -46,7 +46,8 @@
 #
 # **Time.** Reading about 41 minutes (2578 words of prose at 120 words a minute and 592
 # lines of code at 30 a minute); running it takes 10 s as a script without the mesh corpus
-# (measured on a shared 2-core machine).
+# and 532 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
 #
 # **Exercises.** none graded in this chapter (see `docs/exercises.md`).
 
