@@ -28,6 +28,24 @@
 # every cell. `tools/regen.py` runs it with `REFIMPL_CODEGEN_ONLY=1`, which
 # skips the demonstration cells and keeps only the derivation and the emitter.
 
+# %% [markdown]
+# **Learning goals.** The array, edge, sign, frame and unit conventions every later
+# chapter uses; the P1 element derived in sympy (mass, cotan stiffness) and the kernels
+# emitted from it.
+#
+# **Prerequisites.** Linear algebra, sparse matrices in scipy; chapter 00 · Primer.
+#
+# **Time.** Reading about 31 minutes (2468 words of prose at 120 words a minute and 317
+# lines of code at 30 a minute); running it takes 40 s as a script without the mesh corpus
+# and 58 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
+#
+# **Exercises.** E01 The consistent P1 mass matrix (6 points, §5); E02 The cotan Laplacian
+# (positive semi-definite) (8 points, §3); E03 Lumped masses: barycentric, Voronoi and
+# mixed dual areas (8 points, §8); E05 Topology: χ, components, boundary loops, genus (8
+# points, §2). About 45 minutes each; list and hints in `docs/exercises.md`, grading with
+# `python -m verification grade`.
+
 # %%
 import sympy as sp
 
@@ -129,7 +147,10 @@ if DEMO:
 
     V_tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
     F_tri = np.array([[0, 1, 2]])
+    # solution of exercise E02: cotan_laplacian (removed in the student notebook)
+    ### BEGIN SOLUTION
     L = refimpl.cotan_laplacian(TriMesh(V_tri, F_tri))
+    ### END SOLUTION
     print(type(L).__name__, L.toarray())
     print("-igl.cotmatrix:", (-igl.cotmatrix(V_tri, F_tri)).toarray())
 
@@ -587,9 +608,10 @@ if DEMO:
     print(refimpl.cotan_laplacian(m).toarray())
     print(refimpl.mass_matrix(m, "galerkin").toarray() * 24)
 
-    here = globals().get("__file__")
-    spot = Path(here).resolve().parents[2] / "shared" / "meshes" / "spot.obj" if here else None
-    if spot is not None and spot.exists():
+    from refimpl import corpus
+
+    spot = corpus.find("spot.obj")
+    if corpus.have("spot.obj", section="spot.obj: comparison with libigl"):
         ms = TriMesh.from_file(spot)
         t0 = time.perf_counter()
         L = refimpl.cotan_laplacian(ms)

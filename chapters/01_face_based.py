@@ -37,6 +37,24 @@
 # `tools/regen.py` runs this file with `REFIMPL_CODEGEN_ONLY=1`: then only the
 # derivation of the Crouzeix–Raviart element (§2) and the emitter run.
 
+# %% [markdown]
+# **Learning goals.** Piecewise-constant face fields, the P1 and Crouzeix–Raviart
+# gradients, divergence and curl, the Hodge–Helmholtz decomposition with mixed elements
+# and the harmonic dimension 2g.
+#
+# **Prerequisites.** Chapter 00 · Conventions (P1 element, cotan Laplacian); notes Part I
+# §1–4.
+#
+# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319
+# lines of code at 30 a minute); running it takes 112 s as a script without the mesh
+# corpus and 418 s with it (measured on a shared 2-core machine under heavy load, so an
+# upper bound).
+#
+# **Exercises.** E06 The P1 gradient, constant per face (8 points, §2); E07 The
+# Crouzeix–Raviart gradient and the Hodge–Helmholtz decomposition (8 points, §4); E08
+# Crouzeix–Raviart stiffness and mass (Eq. 10) (6 points, §3). About 45 minutes each; list
+# and hints in `docs/exercises.md`, grading with `python -m verification grade`.
+
 # %%
 import sympy as sp
 
@@ -56,8 +74,9 @@ if DEMO:
     from refimpl import face
 
     np.set_printoptions(precision=4, suppress=True)
-    here = globals().get("__file__")
-    MESHES = (Path(here).resolve().parents[2] / "shared" / "meshes") if here else Path("../../shared/meshes")
+    from refimpl.corpus import folder, have
+
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
 
 # %% [markdown]
 # ## 1. One vector per face
@@ -278,6 +297,8 @@ if DEMO:
 
     rows_par = []
     for name in ("decimated-knight.off", "kitten.obj", "eight.off", "camelhead.off"):
+        if not have(name, section='§2 parity with libigl'):
+            continue
         m = TriMesh.from_file(MESHES / name)
         V_, F_ = np.array(m.V), np.array(m.F)
         _, uE, EMAP = igl.unique_edge_map(F_)[:3]
@@ -305,7 +326,7 @@ if DEMO:
 # "stream" fields; for a conforming `f` they are tangent to the level lines.
 
 # %%
-if DEMO:
+if DEMO and have('kitten.obj', section='§2 G_cr A = G on kitten'):
     m = TriMesh.from_file(MESHES / "kitten.obj")
     G, Gcr, A = face.gradient_operator(m), face.cr_gradient_operator(m), face.averaging_operator(m)
     print("max|G_cr A - G| / max|G| =", abs(Gcr @ A - G).max() / abs(G).max())
@@ -386,6 +407,8 @@ if DEMO:
     print(f"{'mesh':14s} {'curl_e G':>9s} {'curl_v Gcr':>10s} {'div_v J Gcr':>11s} {'A^T Le A-L':>10s}"
           f" {'A^T div_e-div_v':>15s} {'max|Gcr^T M J Gcr|':>19s}")
     for name in ("kitten.obj", "eight.off", "fertility.off", "circle.obj"):
+        if not have(name, section='§3 identities'):
+            continue
         m = TriMesh.from_file(MESHES / name)
         G, Gcr, J, A = (face.gradient_operator(m), face.cr_gradient_operator(m),
                         face.rotation_operator(m), face.averaging_operator(m))
@@ -504,6 +527,8 @@ if DEMO:
               ("stanford-bunny.obj", {"remove_unreferenced": True})]
     print(f"{'mesh':20s} {'g':>2s} {'b':>2s} {'expected':>8s} {'tangential':>10s} {'normal':>7s} {'next/last':>9s}")
     for name, kw in corpus:
+        if not have(name, section='§4 harmonic dimensions'):
+            continue
         m = TriMesh.from_file(MESHES / name, **kw)
         found = []
         for bc_ in ("tangential", "normal"):
@@ -528,7 +553,7 @@ if DEMO:
 # ```
 
 # %%
-if DEMO:
+if DEMO and have('spot.obj', section='§4 Fig. 3 on spot'):
     import os
 
     import pyvista as pv
@@ -577,7 +602,7 @@ if DEMO:
 # in Eq. 7. They circulate around the two handles and through the two holes.
 
 # %%
-if DEMO:
+if DEMO and have('eight.off', section='§4 harmonic fields of a genus-2 surface'):
     eight = TriMesh.from_file(MESHES / "eight.off")
     H8 = face.harmonic_basis(eight)
     gram = np.einsum("afc,bfc,f->ab", H8, H8, eight.face_areas)

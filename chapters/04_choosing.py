@@ -38,11 +38,30 @@
 # `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) it stops after the
 # first cell.
 
+# %% [markdown]
+# **Learning goals.** The three representations measured side by side: degrees of freedom,
+# continuity, Hodge decompositions, spectra, smoothest 4-direction fields and cost.
+#
+# **Prerequisites.** Chapters 01–03.
+#
+# **Time.** Reading about 41 minutes (2578 words of prose at 120 words a minute and 592
+# lines of code at 30 a minute); running it takes 10 s as a script without the mesh corpus
+# and 532 s with it (measured on a shared 2-core machine under heavy load, so an upper
+# bound).
+#
+# **Exercises.** none graded in this chapter (see `docs/exercises.md`).
+
 # %%
 from refimpl.codegen import emit
 
 CHAPTER = "chapters/04_choosing.py"
 DEMO = not emit.codegen_only()
+if DEMO:
+    from refimpl.corpus import have
+
+    # Every measurement below runs on the corpus meshes eight.off and spot.obj (or compares
+    # with them): without them the chapter is skipped as a whole, and says so.
+    DEMO = have("eight.off", "spot.obj", section="04: every measured section")
 
 if DEMO:
     import os
@@ -63,8 +82,9 @@ if DEMO:
     from refimpl.vertex import basis
 
     np.set_printoptions(precision=4, suppress=True)
-    here = globals().get("__file__")
-    MESHES = (Path(here).resolve().parents[2] / "shared" / "meshes") if here else Path("../../shared/meshes")
+    from refimpl.corpus import folder
+
+    MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
     T_START = time.perf_counter()
     LEVELS = (1, 2, 3, 4)  # icosphere levels for every rate in this chapter
@@ -712,7 +732,7 @@ if DEMO:
 # dual-edge weights, Part I §6) and `refimpl.vertex.smoothest_field` (the
 # eigenproblem of Part III §4.3 with the Bochner Laplacian of the 4th power
 # bundle) minimize a quadratic energy of the 4th power of the field; on the
-# unit sphere both eigenvalues should tend to `n = 4` (DESIGN.md). We fit the
+# unit sphere both eigenvalues should tend to `n = 4` (`docs/ground_truth.md`). We fit the
 # rate on icospheres 2–5 (on icosphere(1) the face eigenvalue, 4.018, is
 # pre-asymptotic: it is closer to 4 than on icosphere(2)), then run both on `eight.off` (χ = −2) and compare the
 # eigenvalue, the singularities (indices per vertex for the face field, per

@@ -40,6 +40,7 @@ from .corpus import (
     family_case,
     file_case,
     shared_mesh_dir,
+    unavailable_shared,
 )
 from .adapters.file_adapter import FileAdapter, FileAdapterError
 from .adapters.spec import factory_for
@@ -180,6 +181,7 @@ def _preload(cases) -> None:
 SUBCOMMANDS = {
     "export-golden": "write refimpl's operators for the bundled meshes (see verification.golden)",
     "selftest": "run the suite on refimpl with seeded defects (see verification.selftest)",
+    "grade": "grade a student package of the course (see verification.grade)",
 }
 
 
@@ -189,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
         from .golden import main as golden_main
 
         return golden_main(argv[1:])
+    if argv and argv[0] == "grade":
+        from .grade import main as grade_main
+
+        return grade_main(argv[1:])
     if argv and argv[0] == "selftest":
         from .selftest import main as selftest_main
 
@@ -275,6 +281,11 @@ def main(argv: list[str] | None = None) -> int:
         options["scheduler"] = args.scheduler
     if not (args.mesh or args.family):
         options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
+        options["unavailable_meshes"] = unavailable_shared(args.quick)
+        if options["unavailable_meshes"]:
+            print("refimpl-verify: shared meshes unavailable (not checked): "
+                  + ", ".join(options["unavailable_meshes"])
+                  + "; get them with `python -m refimpl.corpus fetch`", file=sys.stderr)
     payload = build_payload(results, refimpl_version=reference.version if reference else
                             "unavailable", options=options,
                             argv=["refimpl-verify", *(sys.argv[1:] if argv is None else argv)])
