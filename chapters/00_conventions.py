@@ -565,7 +565,7 @@ result = emit.publish(
     "mass, hat-function gradients, circumcentric and mixed Voronoi areas. Derived in\n"
     "chapters/00_conventions.py §5-6.",
 )
-print(("wrote " if result.written else "checked ") + str(result.path),
+print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_generated/" + result.path.name),
       "" if result.written else f"(up to date: {result.up_to_date})")
 
 # %% [markdown]

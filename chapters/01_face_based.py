@@ -89,8 +89,11 @@ if DEMO:
     u = face.tangent_projection(m, rng.normal(size=(m.n_faces, 3)))
     z = face.to_complex(m, u)
     back = face.from_complex(m, 1j * z)
-    print("J u == from_complex(i z):", np.abs(back - face.rotate(m, u)).max())
-    print("<<u, u>> =", face.inner_product(m, u, u), "=", u.ravel() @ (face.face_mass(m) @ u.ravel()))
+    err_J = np.abs(back - face.rotate(m, u)).max()
+    uu, uMu = face.inner_product(m, u, u), u.ravel() @ (face.face_mass(m) @ u.ravel())
+    print("J u == from_complex(i z):", f"{err_J:.1e}", f"\n<<u, u>> = {uu:.12f} = {uMu:.12f}")
+    assert err_J < 50 * np.finfo(float).eps * np.abs(u).max()    # i z is the quarter turn n x u
+    assert abs(uu - uMu) < 50 * np.finfo(float).eps * uu         # Eq. 7 is the matrix M_F
 
 # %% [markdown]
 # ## 2. Two scalar spaces and their gradients
@@ -245,7 +248,7 @@ result = emit.publish(
     doc="Crouzeix-Raviart (edge-midpoint, non-conforming P1) element kernels on triangles:\n"
     "stiffness, mass and basis gradients. Derived in chapters/01_face_based.py §2.",
 )
-print(("wrote " if result.written else "checked ") + str(result.path),
+print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_generated/" + result.path.name),
       "" if result.written else f"(up to date: {result.up_to_date})")
 
 # %% [markdown]
@@ -267,8 +270,13 @@ if DEMO:
     P_tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
     from refimpl._generated import cr as cr_kernels
 
-    print("grad psi:\n", cr_kernels.cr_gradients(P_tri)[0])
-    print("CR stiffness:\n", cr_kernels.cr_stiffness(P_tri)[0])
+    gpsi, Kcr = cr_kernels.cr_gradients(P_tri)[0], cr_kernels.cr_stiffness(P_tri)[0]
+    print("grad psi:\n", gpsi, "\nCR stiffness:\n", Kcr)
+    # By hand on the unit right triangle: psi of the edge opposite corner i is 1 - 2 phi_i, so its
+    # gradient is -2 grad phi_i, and the stiffness is |t| <grad psi_a, grad psi_b> with |t| = 1/2.
+    grad_phi = np.array([[-1.0, -1, 0], [1, 0, 0], [0, 1, 0]])
+    assert np.allclose(gpsi, -2 * grad_phi, atol=1e-14)
+    assert np.allclose(Kcr, 0.5 * (2 * grad_phi) @ (2 * grad_phi).T, atol=1e-14)
 
     def igl_edge_map(m, uE):
         s_ = np.sort(uE, axis=1)
@@ -293,6 +301,9 @@ if DEMO:
     print(f"{'mesh':22s} {'grad':>9s} {'CR lap':>9s} {'CR mass':>9s}   (max rel. difference to libigl)")
     for r_ in rows_par:
         print(f"{r_[0]:22s} {r_[1]:9.1e} {r_[2]:9.1e} {r_[3]:9.1e}")
+    # Same matrices up to round-off: relative differences a few hundred ulps at most (the CR
+    # Laplacian of camelhead sums cotangents of needle triangles, hence its larger residue).
+    assert max(max(r_[1:]) for r_ in rows_par) < 1e-11
 
 # %% [markdown]
 # **Averaging.** A vertex function `f` and the edge function `(f_i + f_j)/2`
@@ -308,8 +319,10 @@ if DEMO:
 if DEMO:
     m = TriMesh.from_file(MESHES / "kitten.obj")
     G, Gcr, A = face.gradient_operator(m), face.cr_gradient_operator(m), face.averaging_operator(m)
-    print("max|G_cr A - G| / max|G| =", abs(Gcr @ A - G).max() / abs(G).max())
-    print("max|grad phi + grad psi / 2| =", np.abs(face.hat_gradients(m) + 0.5 * face.cr_gradients(m)).max())
+    e_avg = abs(Gcr @ A - G).max() / abs(G).max()
+    e_half = np.abs(face.hat_gradients(m) + 0.5 * face.cr_gradients(m)).max() / np.abs(face.hat_gradients(m)).max()
+    print(f"max|G_cr A - G| / max|G| = {e_avg:.1e}\nmax|grad phi + grad psi / 2| / max|grad phi| = {e_half:.1e}")
+    assert e_avg < 1e-13 and e_half < 1e-13
 
 # %% [markdown]
 # ## 3. Divergence, curl and the Laplacians (Eq. 8–12)
@@ -396,6 +409,12 @@ if DEMO:
         print(f"{name:14s} {rel(face.curl_edge(m) @ G, sc):9.1e} {rel(face.curl_vertex(m) @ Gcr, sc):10.1e}"
               f" {rel(Dv @ J @ Gcr, sc):11.1e} {rel(A.T @ Le @ A - L, abs(L).max()):10.1e}"
               f" {rel(A.T @ De - Dv, abs(Dv).max()):15.1e} {abs(Gcr.T @ Mf @ J @ Gcr).max():19.3f}")
+        closed = m.n_boundary_loops == 0
+        mixed = [rel(face.curl_edge(m) @ G, sc), rel(face.curl_vertex(m) @ Gcr, sc), rel(Dv @ J @ Gcr, sc)]
+        # closed: the mixed identities hold to round-off; with a boundary the one-sided terms stay
+        assert (max(mixed) < 1e-12) if closed else (min(mixed) > 1e-3)
+        assert rel(A.T @ Le @ A - L, abs(L).max()) < 1e-12 and rel(A.T @ De - Dv, abs(Dv).max()) < 1e-12
+        assert abs(abs(Gcr.T @ Mf @ J @ Gcr).max() - 2) < 1e-9   # the CR-CR pairing is +-2, errata E7
 
 # %% [markdown]
 # On the closed meshes every mixed identity is at round-off; on the disk
@@ -424,6 +443,10 @@ if DEMO:
         r_ = face.unified_bases_leftover_dimension(m, b_)
         print(f"  {b_:14s} rank {r_['rank']:4d}  leftover {r_['leftover']:4d}  overlap {r_['overlap']:4d}")
     print("  2(|F|-|V|+1) =", 2 * (m.n_faces - m.n_vertices + 1), "  |F|-2 =", m.n_faces - 2)
+    ub = {b_: face.unified_bases_leftover_dimension(m, b_) for b_ in ("conforming", "nonconforming", "mixed")}
+    assert ub["conforming"]["leftover"] == 2 * (m.n_faces - m.n_vertices + 1)
+    assert ub["nonconforming"]["overlap"] == m.n_faces - 2
+    assert ub["mixed"]["leftover"] == 2 * m.genus and ub["mixed"]["overlap"] == 0
 
 # %% [markdown]
 # *The solves.* The gradient part is the L2-closest conforming gradient:
@@ -489,6 +512,12 @@ if DEMO:
             cross = np.abs(Xs.T @ W @ Ys).max()
             print(f"{label:8s} {bc_:14s} leftover {leftover:3d}   max|<<grad, J grad>>| {cross:.1e}"
                   f"   (|E_b| - chi = {be.sum() - m_.euler_characteristic})")
+            g_b = 2 * m_.genus + m_.n_boundary_loops - 1
+            want = {"neither fixed": 0, "tangential": g_b, "normal": g_b,
+                    "both fixed": be.sum() - m_.euler_characteristic}[bc_]
+            assert leftover == want, (label, bc_, leftover, want)
+            # orthogonal exactly when one potential is constrained at the boundary
+            assert (cross > 1e-3) if bc_ == "neither fixed" else (cross < 1e-12)
 
 # %% [markdown]
 # And on the shared corpus, by the sampling count of
@@ -512,6 +541,8 @@ if DEMO:
         gap = found[0][1][found[0][0]] / found[0][1][found[0][0] - 1] if found[0][0] else 0.0
         print(f"{name:20s} {m.genus:2d} {m.n_boundary_loops:2d} {face.expected_harmonic_dimension(m):8d}"
               f" {found[0][0]:10d} {found[1][0]:7d} {gap:9.1e}")
+        assert found[0][0] == found[1][0] == face.expected_harmonic_dimension(m), name
+        assert gap < 1e-8, name    # the harmonic space is separated from the rest by many decades
 
 # %% [markdown]
 # (On closed meshes the boundary condition is irrelevant and both columns are
@@ -519,56 +550,32 @@ if DEMO:
 #
 # ### The analogue of the notes' Fig. 3
 #
-# A smooth field on `spot.obj` (genus 0) split into its parts; drawn as arrows
-# per face with pyvista, off screen. The pictures are written next to the
-# executed chapter (folder `REFIMPL_FIGURES`, default `./figures`).
+# A smooth field on `spot.obj` (genus 0) split into its parts, drawn as the
+# notes draw it: by line integral convolution (LIC) of the field over the
+# surface, coloured by the field's magnitude. `refimpl.plotting` draws every
+# field of the book this way (one module, one palette); the pictures go to the
+# folder `REFIMPL_FIGURES` (default `./figures`).
 #
 # ```fig 3
-# note: a smooth field on spot.obj (genus 0) split into curl-free and divergence-free parts, arrows per face instead of LIC
+# note: a smooth field on spot.obj (genus 0) split into curl-free and divergence-free parts, surface LIC coloured by magnitude
 # ```
 
 # %%
 if DEMO:
-    import os
-
-    import pyvista as pv
-
-    pv.OFF_SCREEN = True
-    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
-    FIG.mkdir(parents=True, exist_ok=True)
-
-    def draw(m, fields, titles, path, every=3):
-        # look along the axis of smallest extent (side view of the cow, top view of the 8)
-        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
-        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
-        surf = pv.PolyData(np.array(m.V), faces_pv)
-        pick = np.arange(0, m.n_faces, every)  # a subset of faces, so arrows stay readable
-        cen = m.V[m.F].mean(axis=1)[pick]
-        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(360 * len(fields), 380))
-        diag = np.linalg.norm(m.V.max(0) - m.V.min(0))
-        for k, (fld, ttl) in enumerate(zip(fields, titles)):
-            p.subplot(0, k)
-            fld = fld[pick]
-            pts = pv.PolyData(cen)
-            pts["v"] = fld / max(np.linalg.norm(fld, axis=1).max(), 1e-300)
-            pts["mag"] = np.linalg.norm(fld, axis=1)
-            p.add_mesh(surf, color="white", smooth_shading=False)
-            p.add_mesh(pts.glyph(orient="v", scale="mag", factor=0.03 * diag), color="crimson")
-            p.add_text(ttl, font_size=10)
-            p.camera_position = view
-        p.screenshot(str(path))
-        p.close()
-        return path
+    from refimpl import plotting
 
     spot = TriMesh.from_file(MESHES / "spot.obj")
     c = spot.V[spot.F].mean(axis=1)
     u_spot = face.tangent_projection(spot, np.stack([np.cos(4 * c[:, 2]), np.sin(3 * c[:, 0]), c[:, 1]], 1))
     d_spot = face.hodge_decomposition(spot, u_spot)
-    print("spot: |grad|, |rot|, |harmonic| / |u| =",
-          [round(face.norm(spot, x) / face.norm(spot, u_spot), 4)
-           for x in (d_spot.gradient, d_spot.rotated_gradient, d_spot.harmonic)])
-    print("written", draw(spot, [u_spot, d_spot.gradient, d_spot.rotated_gradient],
-                          ["u", "grad f (curl-free)", "J grad g (div-free)"], FIG / "01_fig3_spot.png"))
+    parts = [face.norm(spot, x) / face.norm(spot, u_spot)
+             for x in (d_spot.gradient, d_spot.rotated_gradient, d_spot.harmonic)]
+    print("spot: |grad|, |rot|, |harmonic| / |u| =", np.round(parts, 4))
+    # genus 0: no harmonic part, and the two others are orthogonal (Pythagoras in Eq. 7)
+    assert parts[2] < 1e-10 and abs(parts[0] ** 2 + parts[1] ** 2 - 1) < 1e-10
+    fields = [u_spot, d_spot.gradient, d_spot.rotated_gradient]
+    plotting.draw_fields(spot, fields, ["u", "∇f (curl-free)", "J∇g (divergence-free)"], "01_fig3_spot.png",
+                         scalars=[np.linalg.norm(f_, axis=1) for f_ in fields], scalar_label="|u| per face")
 
 # %% [markdown]
 # ### Harmonic fields of a genus-2 surface
@@ -581,12 +588,14 @@ if DEMO:
     eight = TriMesh.from_file(MESHES / "eight.off")
     H8 = face.harmonic_basis(eight)
     gram = np.einsum("afc,bfc,f->ab", H8, H8, eight.face_areas)
-    print("basis shape", H8.shape, " max|Gram - I| =", np.abs(gram - np.eye(len(H8))).max())
-    print("max|div_v h|, max|curl_e h| =",
-          np.abs(face.divergence_vertex(eight) @ H8.reshape(len(H8), -1).T).max(),
-          np.abs(face.curl_edge(eight) @ H8.reshape(len(H8), -1).T).max())
-    print("written", draw(eight, list(H8), [f"h{k}" for k in range(len(H8))], FIG / "01_harmonic_eight.png",
-                          every=2))
+    div_h = np.abs(face.divergence_vertex(eight) @ H8.reshape(len(H8), -1).T).max()
+    curl_h = np.abs(face.curl_edge(eight) @ H8.reshape(len(H8), -1).T).max()
+    print("basis shape", H8.shape, f" max|Gram - I| = {np.abs(gram - np.eye(len(H8))).max():.1e}",
+          f"\nmax|div_v h| = {div_h:.1e}, max|curl_e h| = {curl_h:.1e}")
+    assert len(H8) == 2 * eight.genus and np.abs(gram - np.eye(len(H8))).max() < 1e-12
+    # scale of the operators applied to a unit field: |∇φ| ~ 1/h times an area ~ h², i.e. h
+    assert max(div_h, curl_h) < 1e-12 * eight.mean_edge_length
+    plotting.draw_fields(eight, list(H8), [f"h{k}" for k in range(len(H8))], "01_harmonic_eight.png")
 
 # %% [markdown]
 # ## 5. The de Rham vector Laplacian (Eq. 15)
@@ -618,10 +627,19 @@ if DEMO:
     w = np.sort(eigsh(Ld.tocsc(), k=6, M=Md.tocsc(), sigma=-0.5, which="LM", OPinv=op,
                       return_eigenvectors=False))
     print("torus de Rham spectrum (smallest):", w.round(6))
+    # kernel = harmonic space, dimension 2g = 2, then a gap (the first non-harmonic mode is O(1))
+    assert np.all(np.abs(w[:2]) < 1e-8) and w[2] > 0.5
+    hs, ratio = [], []
     for level in (3, 4, 5):
         s_ = families.icosphere(level)
         gz = face.gradient(s_, s_.V[:, 2])
-        print(f"icosphere({level}): Eq. 15 of grad z / (16 pi / 3) = {face.de_rham_energy(s_, gz) / (16 * np.pi / 3):.6f}")
+        hs.append(s_.mean_edge_length)
+        ratio.append(face.de_rham_energy(s_, gz) / (16 * np.pi / 3))
+        print(f"icosphere({level}): Eq. 15 of grad z / (16 pi / 3) = {ratio[-1]:.6f}")
+    # ∇z is smooth and the energy a quadrature of it: the ratio tends to 1 at second order
+    r15 = plotting.fitted_rate(hs, np.abs(1 - np.array(ratio)))
+    print(f"rate of |1 - ratio|: {r15:.2f} (theory 2)")
+    assert abs(r15 - 2) < 0.15 and abs(1 - ratio[-1]) < 1e-3
 
 # %% [markdown]
 # ## 6. Convergence, measured live
@@ -641,53 +659,69 @@ if DEMO:
 
 # %%
 if DEMO:
-    def fit(h, e):
-        return np.polyfit(np.log(h), np.log(e), 1)[0]
-
     def plane(m, w):
         n = m.face_normals
         return w - np.einsum("fi,fi->f", w, n)[:, None] * n
 
-    hs, eg, er = [], [], []
-    for level in (3, 4, 5, 6):
-        s_ = families.icosphere(level)
-        cc = s_.V[s_.F].mean(axis=1)
-        cc /= np.linalg.norm(cc, axis=1)[:, None]
-        tang = lambda v: v - np.einsum("fi,fi->f", v, cc)[:, None] * cc  # noqa: E731
-        gr = plane(s_, tang(np.tile([0.0, 0, 1], (s_.n_faces, 1))))
-        ro = plane(s_, np.cross(cc, tang(np.stack([cc[:, 1], cc[:, 0], 0 * cc[:, 0]], 1))))
-        t0 = time.perf_counter()
-        d_ = face.hodge_decomposition(s_, gr + ro)
-        hs.append(s_.mean_edge_length)
-        eg.append(face.norm(s_, d_.gradient - gr) / face.norm(s_, gr))
-        er.append(face.norm(s_, d_.rotated_gradient - ro) / face.norm(s_, ro))
-        print(f"icosphere({level}) nF={s_.n_faces:6d}  err grad {eg[-1]:.3e}  err rot {er[-1]:.3e}"
-              f"  |h| {face.norm(s_, d_.harmonic):.1e}  ({time.perf_counter() - t0:.2f} s)")
-    print(f"fitted rates: gradient {fit(hs, eg):.3f}, rotated gradient {fit(hs, er):.3f} (theory 1)")
+    def sphere_study(levels):
+        """Relative errors of the recovered parts of u = ∇z + J∇(xy) on icospheres."""
+        hs, eg, er, eh = [], [], [], []
+        for level in levels:
+            s_ = families.icosphere(level)
+            cc = s_.V[s_.F].mean(axis=1)
+            cc /= np.linalg.norm(cc, axis=1)[:, None]
+            tang = lambda v: v - np.einsum("fi,fi->f", v, cc)[:, None] * cc  # noqa: E731
+            gr = plane(s_, tang(np.tile([0.0, 0, 1], (s_.n_faces, 1))))
+            ro = plane(s_, np.cross(cc, tang(np.stack([cc[:, 1], cc[:, 0], 0 * cc[:, 0]], 1))))
+            d_ = face.hodge_decomposition(s_, gr + ro)
+            hs.append(s_.mean_edge_length)
+            eg.append(face.norm(s_, d_.gradient - gr) / face.norm(s_, gr))
+            er.append(face.norm(s_, d_.rotated_gradient - ro) / face.norm(s_, ro))
+            eh.append(face.norm(s_, d_.harmonic) / face.norm(s_, gr + ro))
+        return hs, eg, er, eh
 
-    hs, eh = [], []
-    for n_ in (12, 24, 48, 96):
-        t_ = families.torus(1.0, 0.4, 2 * n_, n_)
-        cc = t_.V[t_.F].mean(axis=1)
-        rho2 = cc[:, 0] ** 2 + cc[:, 1] ** 2
-        dphi = np.stack([-cc[:, 1], cc[:, 0], 0 * rho2], 1) / rho2[:, None]
-        ring = np.stack([cc[:, 0], cc[:, 1], 0 * rho2], 1) * (1.0 / np.sqrt(rho2))[:, None]
-        ns = (cc - ring) / np.linalg.norm(cc - ring, axis=1)[:, None]
-        hx = plane(t_, 0.7 * dphi - 0.3 * np.cross(ns, dphi))
-        d_ = face.hodge_decomposition(t_, plane(t_, np.tile([0.0, 0, 1], (t_.n_faces, 1))) + hx)
-        hs.append(t_.mean_edge_length)
-        eh.append(face.norm(t_, d_.harmonic - hx) / face.norm(t_, hx))
-    print("torus harmonic errors", np.round(eh, 5), f"rate {fit(hs, eh):.3f} (theory 1)")
+    def torus_study(ns):
+        """Relative error of the recovered harmonic part 0.7∇φ − 0.3J∇φ on tori of revolution."""
+        hs, eh = [], []
+        for n_ in ns:
+            t_ = families.torus(1.0, 0.4, 2 * n_, n_)
+            cc = t_.V[t_.F].mean(axis=1)
+            rho2 = cc[:, 0] ** 2 + cc[:, 1] ** 2
+            dphi = np.stack([-cc[:, 1], cc[:, 0], 0 * rho2], 1) / rho2[:, None]
+            ring = np.stack([cc[:, 0], cc[:, 1], 0 * rho2], 1) * (1.0 / np.sqrt(rho2))[:, None]
+            ns_ = (cc - ring) / np.linalg.norm(cc - ring, axis=1)[:, None]
+            hx = plane(t_, 0.7 * dphi - 0.3 * np.cross(ns_, dphi))
+            d_ = face.hodge_decomposition(t_, plane(t_, np.tile([0.0, 0, 1], (t_.n_faces, 1))) + hx)
+            hs.append(t_.mean_edge_length)
+            eh.append(face.norm(t_, d_.harmonic - hx) / face.norm(t_, hx))
+        return hs, eh
 
-    # The eigen-solve with the suite's guard: ARPACK can miss a member of a nearly degenerate
-    # multiplet, so the count below the cut is verified by Sylvester inertia (verification).
-    from verification.checks.convergence import sphere_spectrum
+    def cr_spectrum_study(levels):
+        """Relative errors of the l = 2, 3 eigenvalue clusters of the CR Laplacian on icospheres."""
+        # The eigen-solve with the suite's guard: ARPACK can miss a member of a nearly degenerate
+        # multiplet, so the count below the cut is verified by Sylvester inertia (verification).
+        from verification.checks.convergence import sphere_spectrum
 
-    hs, e2, e3 = [], [], []
-    for level in (2, 3, 4, 5):
-        s_ = families.icosphere(level)
-        w, _ = sphere_spectrum(face.cr_laplacian(s_), face.cr_mass_matrix(s_), 3)
-        hs.append(s_.mean_edge_length)
-        e2.append(abs(w[4:9].mean() - 6) / 6)
-        e3.append(abs(w[9:16].mean() - 12) / 12)
-    print(f"CR spectrum rates: l=2 {fit(hs, e2):.3f}, l=3 {fit(hs, e3):.3f} (theory 2)")
+        hs, e2, e3 = [], [], []
+        for level in levels:
+            s_ = families.icosphere(level)
+            w, _ = sphere_spectrum(face.cr_laplacian(s_), face.cr_mass_matrix(s_), 3)
+            hs.append(s_.mean_edge_length)
+            e2.append(abs(w[4:9].mean() - 6) / 6)
+            e3.append(abs(w[9:16].mean() - 12) / 12)
+        return hs, e2, e3
+
+    hs_s, eg, er, eh_s = sphere_study((3, 4, 5, 6))
+    hs_t, eh_t = torus_study((12, 24, 48, 96))
+    hs_c, e2, e3 = cr_spectrum_study((2, 3, 4, 5))
+    rates = plotting.convergence_plot(
+        {"∇f (sphere)": hs_s, "J∇g (sphere)": hs_s, "harmonic (torus)": hs_t,
+         "CR λ, l=2": hs_c, "CR λ, l=3": hs_c},
+        {"∇f (sphere)": (eg, 1), "J∇g (sphere)": (er, 1), "harmonic (torus)": (eh_t, 1),
+         "CR λ, l=2": (e2, 2), "CR λ, l=3": (e3, 2)},
+        "01_convergence.png", title="Face-based Hodge decomposition and CR spectrum")
+    print("fitted rates:", {k: round(v, 3) for k, v in rates.items()}, "\nsphere |h| / |u| <=", f"{max(eh_s):.1e}")
+    for k, (_, theory) in {"∇f (sphere)": (0, 1), "J∇g (sphere)": (0, 1), "harmonic (torus)": (0, 1),
+                            "CR λ, l=2": (0, 2), "CR λ, l=3": (0, 2)}.items():
+        assert abs(rates[k] - theory) < 0.15, (k, rates[k], theory)
+    assert max(eh_s) < 1e-10      # genus 0: the harmonic part vanishes at every level

@@ -243,7 +243,7 @@ result = emit.publish(
     doc="Whitney 1-form kernels on triangles: the basis fields of Eq. 16 and their Galerkin\n"
     "mass matrix. Derived in chapters/02_edge_based.py §2.",
 )
-print(("wrote " if result.written else "checked ") + str(result.path),
+print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_generated/" + result.path.name),
       "" if result.written else f"(up to date: {result.up_to_date})")
 
 # %% [markdown]

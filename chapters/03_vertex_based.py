@@ -499,7 +499,7 @@ result = emit.publish(
     "closed form and small-curvature series.\n"
     "Derived in chapters/03_vertex_based.py §2-3.",
 )
-print(("wrote " if result.written else "checked ") + str(result.path),
+print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_generated/" + result.path.name),
       "" if result.written else f"(up to date: {result.up_to_date})")
 
 # %% [markdown]
