@@ -105,6 +105,13 @@ if DEMO:
         print("  face_edge_signs ", m.face_edge_signs.tolist())
         print("  edge_faces      ", m.edge_faces.tolist())
         print("  cotangents      ", m.cotangents.round(12).tolist())
+        # Whatever the corner order: edges are stored low-high and listed once, the diagonal
+        # (the one interior edge) is met once with each sign, and the cotangents are those of
+        # the corners 90°, 45°, 45°.
+        assert (m.edges[:, 0] < m.edges[:, 1]).all() and len(np.unique(m.edges, axis=0)) == 5
+        diag = int(np.flatnonzero((m.edge_faces >= 0).all(axis=1))[0])
+        assert sorted(m.face_edge_signs[m.face_edges == diag].tolist()) == [-1, 1]
+        assert np.allclose(np.sort(m.cotangents, axis=1), [[0, 1, 1], [0, 1, 1]], atol=1e-15)
 
 # %% [markdown]
 # ## 3. The sign of the Laplacian
@@ -130,8 +137,10 @@ if DEMO:
     V_tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
     F_tri = np.array([[0, 1, 2]])
     L = refimpl.cotan_laplacian(TriMesh(V_tri, F_tri))
-    print(type(L).__name__, L.toarray())
-    print("-igl.cotmatrix:", (-igl.cotmatrix(V_tri, F_tri)).toarray())
+    print(type(L).__name__, L.toarray(), "\n-igl.cotmatrix:", (-igl.cotmatrix(V_tri, F_tri)).toarray())
+    L_hand = np.array([[1, -0.5, -0.5], [-0.5, 0.5, 0], [-0.5, 0, 0.5]])  # ½ cot of the corners 90°, 45°, 45°
+    assert np.allclose(L.toarray(), L_hand, atol=1e-15)
+    assert np.allclose(-igl.cotmatrix(V_tri, F_tri).toarray(), L_hand, atol=1e-15)
 
 # %% [markdown]
 # ## 4. Frames and complex numbers
@@ -162,6 +171,8 @@ if DEMO:
     z = u @ e1 + 1j * (u @ e2)
     Ju = np.cross(n, u)
     print("frame", e1, e2, " z =", z, " J u ->", Ju @ e1 + 1j * (Ju @ e2), "= i z =", 1j * z)
+    assert abs((Ju @ e1 + 1j * (Ju @ e2)) - 1j * z) < 1e-14          # the quarter turn is i
+    assert np.allclose(np.cross(n, e1), e2, atol=1e-15) and n[2] > 0    # right-handed, outward
 
 # %% [markdown]
 # ## 5. The P1 element, derived
@@ -584,8 +595,9 @@ if DEMO:
     from refimpl import scalar
 
     m = TriMesh(V_tri, F_tri)
-    print(refimpl.cotan_laplacian(m).toarray())
-    print(refimpl.mass_matrix(m, "galerkin").toarray() * 24)
+    print(refimpl.cotan_laplacian(m).toarray(), "\n", refimpl.mass_matrix(m, "galerkin").toarray() * 24)
+    assert np.allclose(refimpl.cotan_laplacian(m).toarray(), L_hand, atol=1e-15)
+    assert np.allclose(refimpl.mass_matrix(m, "galerkin").toarray() * 24, np.ones((3, 3)) + np.eye(3), atol=1e-14)
 
     here = globals().get("__file__")
     spot = Path(here).resolve().parents[2] / "shared" / "meshes" / "spot.obj" if here else None
@@ -596,14 +608,15 @@ if DEMO:
         t1 = time.perf_counter()
         L_igl = -igl.cotmatrix(ms.V, ms.F)
         t2 = time.perf_counter()
-        print(f"spot: |L + igl.cotmatrix| / |L| = {abs(L - L_igl).max() / abs(L).max():.1e}",
-              f"(refimpl {t1 - t0:.3f}s, igl {t2 - t1:.3f}s)")
+        print(f"spot: |L + igl.cotmatrix| / |L| = {abs(L - L_igl).max() / abs(L).max():.1e}")
+        assert abs(L - L_igl).max() / abs(L).max() < 1e-13   # the same matrix to round-off
         for kind, igl_kind in (("barycentric", igl.MASSMATRIX_TYPE_BARYCENTRIC),
                                ("mixed", igl.MASSMATRIX_TYPE_VORONOI)):
             M = refimpl.mass_matrix(ms, kind)
             M_igl = igl.massmatrix(ms.V, ms.F, igl_kind)
             print(f"  mass {kind:12s} max rel. difference to libigl:",
                   f"{abs(M - M_igl).max() / abs(M).max():.1e}")
+            assert abs(M - M_igl).max() / abs(M).max() < 1e-13
 
 # %% [markdown]
 # ## 9. A mesh without positions: the flat torus
@@ -634,16 +647,29 @@ if DEMO:
     from refimpl import edge, families
     from refimpl.errors import IntrinsicMeshError
 
+    from refimpl import plotting
+
     a, b = 1.0, 0.8
     exact = 4 * np.pi**2 * np.array([1 / a**2, 1 / a**2, 1 / b**2, 1 / b**2])
-    for n in (8, 16, 32):
+    hs, errs = [], []
+    for n in (8, 16, 32, 64):
         ft = families.flat_torus(n, n, a, b)
         L = refimpl.cotan_laplacian(ft)
         M = refimpl.mass_matrix(ft, "galerkin")
         lam = np.sort(sla.eigsh(L.tocsc(), k=8, M=M.tocsc(), sigma=-1.0,
                                 return_eigenvectors=False))[1:5]
+        hs.append(ft.mean_edge_length)
+        errs.append(np.abs(lam - exact) / exact)
         print(f"n={n:3d} h={ft.mean_edge_length:.4f} max|K|={np.abs(ft.angle_defects).max():.1e}",
-              "rel. error of λ1..λ4:", " ".join(f"{e:.2e}" for e in np.abs(lam - exact) / exact))
+              "rel. error of λ1..λ4:", " ".join(f"{e:.2e}" for e in errs[-1]))
+        assert np.abs(ft.angle_defects).max() < 1e-13    # flat: every angle defect vanishes
+    errs = np.array(errs)
+    rates = plotting.convergence_plot(hs, {"λ = 4π²/a² (pair)": (errs[:, :2].max(axis=1), 2),
+                                           "λ = 4π²/b² (pair)": (errs[:, 2:].max(axis=1), 2)},
+                                      "00_flat_torus.png", title="Flat torus: P1 eigenvalues, exact 4π²(k²/a² + l²/b²)",
+                                      ylabel="relative eigenvalue error")
+    assert all(abs(r - 2) < 0.15 for r in rates.values()), rates   # P1 eigenvalues: second order
+    assert edge.harmonic_dimension(ft) == 2 * ft.genus == 2
     print(ft, "harmonic dimension", edge.harmonic_dimension(ft))
     try:
         ft.V

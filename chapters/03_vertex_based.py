@@ -543,7 +543,10 @@ if DEMO:
             i += 2 * l + 1
         return np.array(out)
 
+    from refimpl import plotting
+
     LEVELS = (1, 2, 3, 4)
+    series = {}
     for n in (1, 2, 4):
         ex = np.array([l * (l + 1) - n * n for l in range(n, n + 3)], float)
         hs, rows = [], []
@@ -552,11 +555,16 @@ if DEMO:
             hs.append(m.mean_edge_length)
             rows.append(clusters(m, n, n + 2))
         err = np.abs(np.array(rows) - ex) / ex
-        rates = [np.polyfit(np.log(hs), np.log(err[:, j]), 1)[0] for j in range(3)]
+        rates = [plotting.fitted_rate(hs, err[:, j]) for j in range(3)]
         print(f"n = {n}: exact {ex}")
         for L, h, r in zip(LEVELS, hs, rows):
             print(f"   level {L}  h = {h:.4f}  λ̄ = {np.round(r, 5)}")
         print("   fitted rates:", np.round(rates, 3))
+        assert all(abs(r - 2) < 0.15 for r in rates), (n, rates)   # second order, every cluster
+        series[f"n = {n}, l = {n} (λ = {ex[0]:g})"] = (err[:, 0], 2)
+        series[f"n = {n}, l = {n + 2} (λ = {ex[2]:g})"] = (err[:, 2], 2)
+    plotting.convergence_plot(hs, series, "03_sphere_spectrum.png", ylabel="relative error of the cluster mean",
+                              title="Bochner spectrum of n-direction fields on icospheres")
 
 # %% [markdown]
 # The rates are 2 for every cluster and every n. The warning of DESIGN.md is
@@ -567,10 +575,12 @@ if DEMO:
 if DEMO:
     m = families.icosphere(4)
     wrong = refimpl.mass_matrix(m, "galerkin").astype(complex)
-    print("n = 1, icosphere(4): λ_min with phase-carrying mass",
-          round(clusters(m, 1, 1)[0], 5), "; with the plain P1 mass",
-          round(clusters(m, 1, 1, mass=wrong)[0], 5),
-          "; lumped", round(clusters(m, 1, 1, lumped=True)[0], 5))
+    lam_phase, lam_plain = clusters(m, 1, 1)[0], clusters(m, 1, 1, mass=wrong)[0]
+    lam_lumped = clusters(m, 1, 1, lumped=True)[0]
+    print("n = 1, icosphere(4): λ_min with phase-carrying mass", round(lam_phase, 5),
+          "; with the plain P1 mass", round(lam_plain, 5), "; lumped", round(lam_lumped, 5))
+    # exact value 1; level 4 is within 1 % with either consistent mass, the plain mass is far off
+    assert abs(lam_phase - 1) < 0.01 and abs(lam_lumped - 1) < 0.01 and abs(lam_plain - 1) > 0.5
 
 # %% [markdown]
 # ## 5. Continuity of Ψ versus the interpolation of Zhang et al. (§1.2–1.3, §2.3)
@@ -610,6 +620,7 @@ if DEMO:
 if DEMO:
     from refimpl.vertex import basis
 
+    hinge = []
     for L in (1, 2, 3):
         m = families.icosphere(L)
         u, _ = vertex.smoothest_field(m, 1)
@@ -618,6 +629,13 @@ if DEMO:
         p = basis.corner_limit_spread(m, u, method="psi").max()
         print(f"icosphere({L}): Ψ jump (connection) {j['connection']:.1e}, Ψ jump (hinge)"
               f" {j['hinge']:.2e}; corner-limit spread: Zhang {z:.2e} rad, Ψ {p:.1e} rad")
+        assert j["connection"] < 1e-12          # Ψ is continuous in the connection's sense
+        # Ψ has one limit per corner (what is left is the closed form's series switch); Zhang's
+        # interpolation has |r_v - 1| α, a thousand times more at least
+        assert p < 1e-7 and z > 1e3 * p
+        hinge.append(j["hinge"])
+    # the hinge jump is the O(h²) difference between two connections with the same limit
+    assert hinge[0] > 3 * hinge[1] > 9 * hinge[2]
 
 # %% [markdown]
 # ## 6. First-order operators and the energies of Eq. 5–6
@@ -654,6 +672,8 @@ if DEMO:
         print(f"n = {n}: E_D = {E['dirichlet']:.6f} = ½(E_A + E_H) = "
               f"{0.5 * (E['antiholomorphic'] + E['holomorphic']):.6f};  E_A − E_H = "
               f"{E['antiholomorphic'] - E['holomorphic']:.6f},  ∫κ|u|² = {E['curvature']:.6f}")
+        assert abs(E["dirichlet"] - 0.5 * (E["antiholomorphic"] + E["holomorphic"])) < 1e-10 * E["dirichlet"]
+        assert abs(E["antiholomorphic"] - E["holomorphic"] - E["curvature"]) < 1e-10 * E["antiholomorphic"]
 
 # %% [markdown]
 # ## 7. Singularities, strokes and the eigen-design of §4 (Figs. 14–15)
@@ -701,6 +721,12 @@ if DEMO:
     for name, u in cases.items():
         err = np.degrees(vertex.stroke_alignment_error(S, u, 1, stroke))
         print(f"Fig. 15 {name:16s}: {summary(S, u, 1)}; stroke alignment max {err.max():.2f}°")
+        idx = vertex.singularity_index(S, u, 1)
+        assert sum(idx, Fraction(0)) == S.euler_characteristic            # Poincaré–Hopf
+        if "singularities" in name or "both" in name:
+            assert {int(f): idx[f] for f in np.flatnonzero(idx != 0)} == sing  # exactly as prescribed
+        if "stroke" in name:
+            assert err.max() < 5.0       # the stroke is followed to a few degrees
 
 # %% [markdown]
 # ### Handles: the generator rows
@@ -757,6 +783,9 @@ if DEMO:
             print(f"{name:14s} {(2 - m.euler_characteristic) // 2:2d} {n:2d} {len(s):5d} | "
                   f"{np.abs(free.holonomy).max():10.3f} {lam0[0] * area:11.3g} {str(exact(m, u0, n, s)):>10s} | "
                   f"{np.abs(tc.holonomy).max():7.1e} {tc.max_abs:6.3f} {str(exact(m, u, n, s)):>5s}  {tot}")
+            # with the generator rows: trivial holonomy, representable (|ξ| < π), exact indices
+            assert np.abs(tc.holonomy).max() < 1e-10 and tc.max_abs < np.pi and exact(m, u, n, s)
+            assert tot == m.euler_characteristic and np.abs(free.holonomy).max() > 0.1
 
 # %% [markdown]
 # fertility with a cross field (26 singularities) is the failure case: the
@@ -815,6 +844,8 @@ if DEMO:
                   f"{np.degrees(circ(got, theta, per)):.1e}° off, "
                   f"one-ring loop {np.degrees(circ(loop, theta, per)):.2f}° off; "
                   f"indices exact: {exact(S, u, n, {**base, f: Fraction(q)})}")
+            assert np.degrees(circ(got, theta, per)) < 1e-9 and exact(S, u, n, {**base, f: Fraction(q)})
+            assert np.degrees(circ(loop, theta, per)) < 5.0   # the mesh-scale offset discussed below
 
 # %% [markdown]
 # The centroid measurement matches to round-off by construction of the gauge
@@ -854,9 +885,10 @@ if DEMO:
     h = S.edge_lengths.mean()
 
     def row(u, n, sing, strokes):
+        """The table entry, and (number of singular faces, prescribed faces hit, prescribed)."""
         idx = vertex.singularity_index(S, u, n)
         got = {int(f): idx[f] for f in np.flatnonzero(idx != 0)}
-        out = f"{len(got):2d} sing."
+        out, hit, want = f"{len(got):2d} sing.", 0, {}
         if sing:
             want = {f: Fraction(x[0] if isinstance(x, tuple) else x) for f, x in sing.items()}
             hit = sum(got.get(f) == q for f, q in want.items())
@@ -865,7 +897,7 @@ if DEMO:
         if strokes:
             e = np.degrees(vertex.stroke_alignment_error(S, u, n, strokes))
             out += f", stroke {e.mean():.1f}° mean / {e.max():.1f}° max"
-        return out
+        return out, (len(got), hit, len(want))
 
     s1 = dict(sing)
     s1[near_face(S, (-1, 0, 0))] = (-1, 0.5)
@@ -879,8 +911,11 @@ if DEMO:
                 if (sg_ and len(st_)) else sg_
             ut = vertex.design(S, n, strokes=st_, singularities=sg_t)
             ue = eigen_design(S, n, strokes=st_, singularities=sg_)
-            print(f"n = {n} Fig. 15 {case}:  trivial connection: {row(ut, n, sg_, st_):48s} |  "
-                  f"eigen (notes): {row(ue, n, sg_, st_)}")
+            (t_txt, t_num), (e_txt, e_num) = row(ut, n, sg_, st_), row(ue, n, sg_, st_)
+            print(f"n = {n} Fig. 15 {case}:  trivial connection: {t_txt:48s} |  eigen (notes): {e_txt}")
+            assert t_num[1] == t_num[2]     # the trivial connection hits every prescribed face
+            if n == 1:
+                assert e_num[0] == 2        # the soft eigen-design keeps the two singularities of S²
 
 # %% [markdown]
 # What this shows. The soft eigen-design keeps the singularity *count* of the
@@ -912,78 +947,63 @@ if DEMO:
             u, lam = vertex.smoothest_field(m, n)
             smooth[name, n] = (m, u)
             print(f"{name:11s} χ = {m.euler_characteristic:+d}  n = {n}:  λ = {lam:.5g};  {summary(m, u, n)}")
+            assert sum(vertex.singularity_index(m, u, n), Fraction(0)) == m.euler_characteristic and lam > 0
 
 # %% [markdown]
 # ### Pictures
 #
-# Arrows at the vertices (all n directions of an n-field), drawn off screen with
-# pyvista into `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only
-# mode, like every demonstration cell.
+# Every field is drawn by line integral convolution with `refimpl.plotting`
+# (an n-field shows all its n directions), singular faces as spheres coloured
+# by their measured index, strokes as green tubes; off screen into
+# `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only mode, like
+# every demonstration cell.
 #
 # ```fig 15
-# note: design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; arrows at the vertices; singularities come from a trivial connection with generator rows (exact indices); the notes' own eigen formulation (refimpl.vertex.eigen_design) is compared in the table of section 7
+# note: design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; surface LIC, measured singularities marked by index, the stroke drawn; singularities come from a trivial connection with generator rows (exact indices); the notes' own eigen formulation (refimpl.vertex.eigen_design) is compared in the table of section 7
 # ```
 
 # %%
 if DEMO:
-    import os
+    from refimpl import plotting
 
-    try:
-        import pyvista as pv
-    except ImportError:  # pragma: no cover
-        pv = None
-    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
+    def direction_world(m, u, n):
+        """One unit direction of a power-represented n-field at each vertex (world)."""
+        return vertex.vertex_to_world(m, np.exp(1j * np.angle(u) / n))
 
-    def directions_world(m, u, n):
-        """The n unit directions of a power-represented n-field at each vertex (world)."""
-        base = np.angle(u) / n
-        return [vertex.vertex_to_world(m, np.exp(1j * (base + 2 * np.pi * q / n)))
-                for q in range(n)]
+    def marks(m, u, n):
+        """The measured singularities of u: face centroids and indices."""
+        idx = vertex.singularity_index(m, u, n)
+        return plotting.singularities_at(m, {int(f): idx[f] for f in np.flatnonzero(idx != 0)}, on="face")
 
-    def draw(m, fields, titles, path, every=1, eye=None):
-        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
-        surf = pv.PolyData(np.array(m.V), faces_pv)
-        pick = np.arange(0, m.n_vertices, every)
-        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(360 * len(fields), 380))
-        h = m.mean_edge_length
-        for k, ((u, n), ttl) in enumerate(zip(fields, titles)):
-            p.subplot(0, k)
-            p.add_mesh(surf, color="white")
-            for d in directions_world(m, u, n):
-                pts = pv.PolyData(np.array(m.V)[pick])
-                pts["v"] = d[pick]
-                p.add_mesh(pts.glyph(orient="v", scale=False, factor=1.2 * h), color="crimson")
-            p.add_text(ttl, font_size=9)
-            if eye is not None:
-                p.camera_position = [tuple(eye), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
-        p.screenshot(str(path))
-        p.close()
-        return path
+    def draw(m, fields, titles, name, strokes=(), camera=None):
+        return plotting.draw_fields(m, [direction_world(m, u, n) for u, n in fields], titles, name,
+                                    n=[n for _, n in fields], singularities=[marks(m, u, n) for u, n in fields],
+                                    strokes=strokes, camera=camera)
 
-    if pv is not None:
-        pv.OFF_SCREEN = True
-        FIG.mkdir(parents=True, exist_ok=True)
-        S2 = families.icosphere(3)
-        st2 = [vertex_path(S2, int(np.argmax(S2.V @ [1, 0, 0.3])), int(np.argmax(S2.V @ [0, 1, -0.3])))]
-        sg2 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1,
-               near_face(S2, (1, 0, 0)): 1, near_face(S2, (-1, 0, 0)): -1}
-        print(draw(S2, [(vertex.design(S2, 1), 1), (vertex.design(S2, 1, strokes=st2), 1),
-                        (vertex.design(S2, 1, singularities=sg2), 1),
-                        (vertex.design(S2, 1, strokes=st2, singularities=sg2), 1)],
-                   ["a smoothest", "b stroke", "c singularities", "d both"], FIG / "03_fig15.png"))
-        f1, f2 = near_face(S2, (-1, 0, 0)), near_face(S2, (-1, 0, 0))
-        b1 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1, near_face(S2, (1, 0, 0)): 1}
-        b2 = {near_face(S2, p): Fraction(1, 2) for p in
-              [(0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 1, 0), (0, -1, 0)]}
-        pics = [(vertex.design(S2, 1, singularities={**b1, f1: (-1, th)}), 1) if n == 1 else
-                (vertex.design(S2, 2, singularities={**b2, f2: (Fraction(-1, 2), th)}), 2)
-                for th, n in ((0.0, 1), (0.0, 2), (0.8, 1), (0.8, 2))]
-        print(draw(S2, pics, ["a saddle, 0", "b trisector, 0", "c saddle, 0.8 rad",
-                              "d trisector, 0.8 rad"], FIG / "03_fig14.png", eye=(-4.6, 0.0, 0.0)))
-        if ("spot.obj", 1) in smooth:
-            m = smooth["spot.obj", 1][0]
-            print(draw(m, [(smooth["spot.obj", n][1], n) for n in (1, 2, 4, 6)],
-                       [f"spot, n = {n}" for n in (1, 2, 4, 6)], FIG / "03_spot_smoothest.png", every=3))
+    S2 = families.icosphere(3)
+    st2 = [vertex_path(S2, int(np.argmax(S2.V @ [1, 0, 0.3])), int(np.argmax(S2.V @ [0, 1, -0.3])))]
+    sg2 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1,
+           near_face(S2, (1, 0, 0)): 1, near_face(S2, (-1, 0, 0)): -1}
+    fig15 = [(vertex.design(S2, 1), 1), (vertex.design(S2, 1, strokes=st2), 1),
+             (vertex.design(S2, 1, singularities=sg2), 1), (vertex.design(S2, 1, strokes=st2, singularities=sg2), 1)]
+    for k, (u, _) in enumerate(fig15):
+        assert sum(vertex.singularity_index(S2, u, 1), Fraction(0)) == 2
+    # seen from the side of the stroke and of the +1 at (1, 0, 0), z up
+    cam15 = [(3.2, 2.2, 1.5), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+    draw(S2, fig15, ["a smoothest", "b stroke", "c singularities", "d both"], "03_fig15.png",
+         strokes=[[], [S2.V[p_] for p_ in st2], [], [S2.V[p_] for p_ in st2]], camera=cam15)
+    f1 = near_face(S2, (-1, 0, 0))
+    b1 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1, near_face(S2, (1, 0, 0)): 1}
+    b2 = {near_face(S2, p): Fraction(1, 2) for p in [(0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 1, 0), (0, -1, 0)]}
+    pics = [(vertex.design(S2, 1, singularities={**b1, f1: (-1, th)}), 1) if n == 1 else
+            (vertex.design(S2, 2, singularities={**b2, f1: (Fraction(-1, 2), th)}), 2)
+            for th, n in ((0.0, 1), (0.0, 2), (0.8, 1), (0.8, 2))]
+    draw(S2, pics, ["a saddle, θ = 0", "b trisector, θ = 0", "c saddle, θ = 0.8 rad", "d trisector, θ = 0.8 rad"],
+         "03_fig14.png", camera=[(-4.6, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)])
+    if ("spot.obj", 1) in smooth:
+        m = smooth["spot.obj", 1][0]
+        draw(m, [(smooth["spot.obj", n][1], n) for n in (1, 2, 4, 6)],
+             [f"spot, n = {n}" for n in (1, 2, 4, 6)], "03_spot_smoothest.png")
 
 # %% [markdown]
 # ## 8. What the vertex representation buys, measured

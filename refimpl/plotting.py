@@ -191,7 +191,7 @@ def _lic_image(surf, vec_name: str, camera, size, color_rgb, scalars=None, cmap=
     mapper.SetInputDataObject(surf)
     mapper.SetInputArrayToProcess(0, 0, 0, 0, vec_name)
     lic = mapper.GetLICInterface()
-    lic.SetNumberOfSteps(40)
+    lic.SetNumberOfSteps(30)
     lic.SetStepSize(0.4)
     lic.SetNormalizeVectors(1)
     lic.SetEnhancedLIC(1)
