@@ -128,11 +128,13 @@ if DEMO:
     assert abs(z_steps - z_formula) < 1e-12
 
 # %% [markdown]
-# The same four panels, drawn (pyvista, off screen; the pictures go to the
-# folder `REFIMPL_FIGURES`, default `./figures`).
+# The same four panels, drawn. Here a single vector is the point, so it is an
+# arrow (`refimpl.plotting` sets up the off-screen renderer; the pictures go to
+# the folder `REFIMPL_FIGURES`, default `./figures`).
 
 # %%
 if DEMO:
+    from refimpl import plotting  # noqa: F401  (off-screen EGL rendering, before pyvista starts VTK)
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -143,7 +145,7 @@ if DEMO:
         return pv.PolyData(np.asarray(points, float), np.array([3, 0, 1, 2]))
 
     def arrow(start, vec, color, p):
-        p.add_mesh(pv.Arrow(start, vec, scale=float(np.linalg.norm(vec)), tip_length=0.25,
+        p.add_mesh(pv.Arrow(start=start, direction=vec, scale=float(np.linalg.norm(vec)), tip_length=0.25,
                             shaft_radius=0.03, tip_radius=0.07), color=color)
 
     cL = V2[[0, 1, 2]].mean(0)
@@ -164,7 +166,6 @@ if DEMO:
         p.camera_position = [(0.5, -2.2, 1.8), (0.5, 0.1, 0.1), (0, 0, 1)]
     p.screenshot(str(FIG / "01b_fig4_transport.png"))
     p.close()
-    print("wrote", FIG / "01b_fig4_transport.png")
 
 # %% [markdown]
 # ## 2. Holonomy around a vertex is its angle defect
@@ -194,6 +195,9 @@ if DEMO:
         res = np.abs(face.holonomy_residual(m)[inner]).max()
         lift = np.rint((H[inner] - m.angle_defects[inner]) / (2 * np.pi)).astype(int).sum()
         print(f"{name:22s} {m.n_faces:6d} {m.euler_characteristic:4d} {res:20.2e} {lift:17d}")
+        assert res < 1e-12                          # holonomy = angle defect mod 2π, to round-off
+        if m.n_boundary_loops == 0:
+            assert lift == -m.euler_characteristic  # Gauss–Bonnet read off the connection (below)
 
 # %% [markdown]
 # *Gauss–Bonnet from holonomy.* On a closed mesh every dual edge enters the
@@ -218,6 +222,7 @@ if DEMO:
     z = face.transport_path(spot, loop, 1.0 + 0j)
     print(f"vertex {v0}: valence {len(ring)}, angle defect {spot.angle_defects[v0]:+.4f} rad, "
           f"turn after the loop {np.angle(z[-1]):+.4f} rad")
+    assert abs(np.angle(z[-1] * np.exp(-1j * spot.angle_defects[v0]))) < 1e-12
     vecs = np.zeros((spot.n_faces, 3))
     zz = np.zeros(spot.n_faces, complex)
     zz[ring] = z[:-1]
@@ -257,6 +262,7 @@ if DEMO:
         g = face.dual_generators(m)
         h = face.wrap_angle(face.cycle_holonomy(m, g))
         print(f"{name:22s} {m.genus:2d} {m.n_boundary_loops:2d} {g.cycles.shape[1]:5d}  {np.round(h, 3)}")
+        assert g.cycles.shape[1] == 2 * m.genus + max(m.n_boundary_loops - 1, 0)
 
 # %% [markdown]
 # ## 4. n-direction fields and polyvectors
@@ -281,13 +287,15 @@ if DEMO:
     c = face.rosy_to_polyvector(m, u, 4)
     roots = face.polyvector_roots(c)
     z = face.to_complex(m, u)
-    print("roots of x^4 − z^4 = the four cross vectors:",
-          np.allclose(np.sort_complex(np.round(roots[0], 10)),
-                      np.sort_complex(np.round(z[0] * 1j ** np.arange(4), 10))))
+    same_roots = np.allclose(np.sort_complex(np.round(roots[0], 10)),
+                             np.sort_complex(np.round(z[0] * 1j ** np.arange(4), 10)))
+    print("roots of x^4 − z^4 = the four cross vectors:", same_roots)
+    assert same_roots
     match = face.rosy_matching(m, u, 4)
     perm = face.polyvector_matching(m, z[:, None] * 1j ** np.arange(4))
     print("matchings m in {0..3}:", np.bincount(match, minlength=4),
           " polyvector matching = shift by −m:", np.array_equal(perm, (np.arange(4) - match[:, None]) % 4))
+    assert np.array_equal(perm, (np.arange(4) - match[:, None]) % 4)
 
 # %% [markdown]
 # ## 5. Singularity index and Poincaré–Hopf
@@ -337,9 +345,9 @@ if DEMO:
 
 # %%
 if DEMO:
-    levels = (1, 2, 3, 4)
+    levels = (2, 3, 4, 5)
     print(f"{'n':>2s} {'level':>5s} {'nF':>6s} {'lambda_min':>11s} {'err(n)':>9s} {'err(3n+2)':>10s}")
-    rates = {}
+    rates, series = {}, {}
     for n in (1, 2, 4):
         hs, e1, e2 = [], [], []
         for L in levels:
@@ -351,42 +359,29 @@ if DEMO:
             print(f"{n:2d} {L:5d} {m.n_faces:6d} {lam[0]:11.6f} {e1[-1]:9.2e} {e2[-1]:10.2e}")
         fit = lambda e: np.polyfit(np.log(hs), np.log(e), 1)[0]  # noqa: E731
         rates[n] = (fit(e1), fit(e2))
+        series[f"n = {n}: λ → {n}"] = (e1, 2)
+        series[f"n = {n}: λ → {3 * n + 2}"] = (e2, 2)
     for n, (r1, r2) in rates.items():
         print(f"n = {n}: fitted rate of the cluster means: {r1:.2f} (-> n), {r2:.2f} (-> 3n+2)")
+        assert abs(r1 - 2) < 0.15 and abs(r2 - 2) < 0.15, (n, r1, r2)
+    plotting.convergence_plot(hs, series, "01b_nfield_spectrum.png", ylabel="relative error of the cluster mean",
+                              title="Smoothest n-direction fields: face-based spectrum on icospheres")
 
 # %% [markdown]
-# Second order in `h` for both clusters (the verification study
-# `face.nfield_sphere_spectrum` fits levels 2–5; on icosphere(1) the `3n+2`
-# cluster of `n = 4` is still pre-asymptotic).
+# Second order in `h` for both clusters (levels 2–5, as the verification study
+# `face.nfield_sphere_spectrum`; on icosphere(1) the `3n+2` cluster of `n = 4`
+# is still pre-asymptotic).
 #
-# Here is the smoothest cross field (n = 4) on `eight.off` (genus 2), with its
-# singular vertices: index `+1/4` in red, `−1/4` in blue.
+# Here is the smoothest cross field (n = 4) on `eight.off` (genus 2), drawn by
+# line integral convolution of its four directions, with its singular
+# vertices coloured by index (the palette of every figure of the book).
 
 # %%
 if DEMO:
-    def draw_rosy(m, u, n, idx, path, every=2, title=""):
-        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
-        surf = pv.PolyData(np.array(m.V), faces_pv)
-        pick = np.arange(0, m.n_faces, every)
-        cen = m.V[m.F].mean(axis=1)[pick]
-        p = pv.Plotter(off_screen=True, window_size=(640, 480))
-        p.add_mesh(surf, color="white")
-        vecs = face.rosy_vectors(m, u, n)[pick]
-        for k in range(n):
-            pts = pv.PolyData(cen)
-            pts["v"] = vecs[:, k]
-            p.add_mesh(pts.glyph(orient="v", scale=False, factor=0.6 * m.mean_edge_length), color="dimgray")
-        ind = np.array([float(x) for x in idx])
-        for sgn, col in ((1, "crimson"), (-1, "royalblue")):
-            sel = np.flatnonzero(np.sign(ind) == sgn)
-            if len(sel):
-                p.add_mesh(pv.PolyData(np.array(m.V[sel])), color=col, point_size=14,
-                           render_points_as_spheres=True)
-        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
-        p.camera_position = view
-        p.add_text(title, font_size=10)
-        p.screenshot(str(path))
-        p.close()
+    def draw_rosy(m, u, n, idx, name, title=""):
+        marks = plotting.singularities_at(m, {v: x for v, x in enumerate(idx) if x != 0}, on="vertex")
+        return plotting.draw_fields(m, [face.rosy_vectors(m, u, n)[:, 0]], [title], name, n=n,
+                                    singularities=marks, panel_px=(560, 480))
 
     eight = meshes["eight.off"]
     u8, lam8 = face.smoothest_field(eight, 4)
@@ -394,7 +389,8 @@ if DEMO:
     vals, counts = np.unique(np.array([str(x) for x in idx8 if x != 0]), return_counts=True)
     print(f"eight.off: lambda = {lam8:.5f}; singular vertices: {dict(zip(vals, counts.tolist()))}; "
           f"sum = {sum(idx8, Fraction(0))} = chi = {eight.euler_characteristic}")
-    draw_rosy(eight, u8, 4, idx8, FIG / "01b_smoothest_cross_eight.png", title="smoothest 4-RoSy")
+    assert sum(idx8, Fraction(0)) == eight.euler_characteristic and lam8 > 0
+    draw_rosy(eight, u8, 4, idx8, "01b_smoothest_cross_eight.png", title="smoothest 4-RoSy")
 
 # %% [markdown]
 # ## 7. Prescribed singularities: trivial connections
@@ -436,7 +432,9 @@ if DEMO:
     print("prescribed == measured:", {v: got[v] for v in sing} == sing,
           "| other singular vertices:", int(sum(1 for v, x in enumerate(got) if x != 0 and v not in sing)),
           f"| ||phi||_2 = {np.linalg.norm(adj):.4f}, max|4 phi| = {np.abs(4 * adj).max():.3f} rad")
-    draw_rosy(eight, field, 4, got, FIG / "01b_trivial_cross_eight.png", title="trivial connection, 10 chosen singularities")
+    assert {v: got[v] for v in sing} == sing and sum(1 for v, x in enumerate(got) if x != 0 and v not in sing) == 0
+    assert np.abs(4 * adj).max() < np.pi        # representable: the field turns by < π per dual edge
+    draw_rosy(eight, field, 4, got, "01b_trivial_cross_eight.png", title="trivial connection, 10 chosen singularities")
 
 # %% [markdown]
 # ## 8. The Poincaré–Hopf table, live
@@ -508,6 +506,9 @@ if DEMO:
         print(f"{name:22s} {m.euler_characteristic:4d} {int(np.count_nonzero(ours)):6d} "
               f"{str(np.array_equal(ours != 0, lib != 0)):>9s} {str(bool(np.all((ours - lib) % 4 == 0))):>12s} "
               f"{str(sorted(set(lib.tolist()))):>12s} {lib.sum() / 4:10.2f} {ours.sum() / 4:11.2f}")
+        # the finding below: same singular set and index mod 1, but libigl's values are mod 4
+        assert np.array_equal(ours != 0, lib != 0) and np.all((ours - lib) % 4 == 0)
+        assert ours.sum() / 4 == m.euler_characteristic and lib.min() >= 0 and lib.sum() / 4 != m.euler_characteristic
 
 # %% [markdown]
 # **Finding.** On these smooth cross fields libigl finds exactly our singular
