@@ -263,37 +263,59 @@ print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_ge
 
 # %%
 if DEMO:
-    import os
+    import matplotlib.pyplot as plt
 
-    import pyvista as pv
-
-    pv.OFF_SCREEN = True
-    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
-    FIG.mkdir(parents=True, exist_ok=True)
-
-    def pv_surface(m):
-        return pv.PolyData(np.array(m.V), np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel())
+    from refimpl import plotting
 
     disk = families.flat_disk(4)
     e_star = int(np.argmin(np.linalg.norm(disk.V[disk.edges].mean(axis=1), axis=1)))
     support = disk.edge_faces[e_star]
     c_basis = np.zeros(disk.n_edges)
     c_basis[e_star] = 1.0
-    rng = np.random.default_rng(0)
-    fs = np.repeat(support, 60)
-    B = rng.dirichlet(np.ones(3), size=len(fs))
-    X = np.einsum("nk,nkc->nc", B, disk.V[disk.F[fs]])
-    U = E.whitney(disk, c_basis, fs, B)
-    p = pv.Plotter(off_screen=True, window_size=(520, 420))
-    p.add_mesh(pv_surface(disk), show_edges=True, color="white")
-    pts = pv.PolyData(X)
-    pts["u"] = U
-    p.add_mesh(pts.glyph(orient="u", scale=False, factor=0.04), color="crimson")
-    p.add_mesh(pv.Line(disk.V[disk.edges[e_star, 0]], disk.V[disk.edges[e_star, 1]]),
-               color="blue", line_width=5)
-    p.camera_position = "xy"
-    p.screenshot(str(FIG / "02_whitney_basis.png"))
-    p.close()
+
+    def whitney_bases_figure(m, e, name):
+        """Fig. 5: the hat function of a vertex of e, the 1-form basis field of e, the 2-form of a face."""
+        import matplotlib.tri as mtri
+
+        tri = mtri.Triangulation(m.V[:, 0], m.V[:, 1], m.F)
+        v = int(m.edges[e, 0])
+        hat = (np.arange(m.n_vertices) == v).astype(float)
+        fig, axes = plt.subplots(1, 3, figsize=(11, 3.9), dpi=100)
+        for ax in axes:
+            ax.triplot(tri, color="0.75", linewidth=0.5)
+            ax.set_aspect("equal")
+            ax.axis("off")
+        tp = axes[0].tripcolor(tri, hat, shading="gouraud", cmap="Oranges", vmin=0, vmax=1)
+        axes[0].plot(*m.V[v, :2], "o", color="k", markersize=4)
+        fig.colorbar(tp, ax=axes[0], fraction=0.04, pad=0.02, label="φ_i")
+        axes[0].set_title("0-form: hat function φ_i of vertex i", fontsize=10)
+        # the 1-form basis, sampled on a barycentric lattice of its two faces
+        lat = np.array([(i, j, 6 - i - j) for i in range(7) for j in range(7 - i)], float) / 6
+        lat = lat[(lat > 0.02).all(axis=1)]
+        fs = np.repeat(m.edge_faces[e], len(lat))
+        Bq = np.tile(lat, (2, 1))
+        X = np.einsum("nk,nkc->nc", Bq, m.V[m.F[fs]])
+        U = E.whitney(m, c_basis, fs, Bq)
+        axes[1].tripcolor(mtri.Triangulation(m.V[:, 0], m.V[:, 1], m.F[m.edge_faces[e]]),
+                          np.ones(2), cmap="Greys", vmin=0, vmax=8, alpha=0.6)
+        axes[1].quiver(X[:, 0], X[:, 1], U[:, 0], U[:, 1], color="crimson", angles="xy", scale_units="xy",
+                       scale=np.linalg.norm(U, axis=1).max() / (0.3 * m.mean_edge_length), width=0.006)
+        axes[1].plot(*m.V[m.edges[e]][:, :2].T, color="royalblue", linewidth=2.5)
+        axes[1].set_title("1-form: Whitney basis field of edge e_ij", fontsize=10)
+        f = int(m.edge_faces[e, 0])
+        const = (np.arange(m.n_faces) == f) / m.face_areas[f]
+        tc = axes[2].tripcolor(tri, facecolors=const, cmap="Greens", vmin=0)
+        fig.colorbar(tc, ax=axes[2], fraction=0.04, pad=0.02, label="1/|t| on t")
+        axes[2].set_title("2-form: constant 1/|t| on one face t", fontsize=10)
+        mid = m.V[m.edges[e]].mean(axis=0)
+        for ax in axes:   # the supports are a few faces: show the neighbourhood of e
+            ax.set_xlim(mid[0] - 3 * m.mean_edge_length, mid[0] + 3 * m.mean_edge_length)
+            ax.set_ylim(mid[1] - 3 * m.mean_edge_length, mid[1] + 3 * m.mean_edge_length)
+        fig.tight_layout()
+        fig.savefig(plotting.figures_dir() / name)
+        plt.close(fig)
+
+    whitney_bases_figure(disk, e_star, "02_whitney_bases.png")
     # tangential continuity, normal jump across e_star
     t = disk.edge_vectors[e_star] / disk.edge_lengths[e_star]
     mid_b = []  # the point at a quarter of the edge, seen from each of its two faces
@@ -303,9 +325,12 @@ if DEMO:
         b[list(disk.F[f]).index(i0)], b[list(disk.F[f]).index(j0)] = 0.75, 0.25
         mid_b.append(E.whitney(disk, c_basis, np.array([f]), b[None])[0])
     n_in = np.cross([0, 0, 1.0], t)
+    tang_e = [float(u @ t) * disk.edge_lengths[e_star] for u in mid_b]
+    norm_e = [float(u @ n_in) for u in mid_b]
     print("tangential components at a quarter of the edge, from both faces:",
-          [round(float(u @ t) * disk.edge_lengths[e_star], 12) for u in mid_b], "(× |e|)")
-    print("normal components:", [round(float(u @ n_in), 4) for u in mid_b])
+          np.round(tang_e, 12), "(× |e|)\nnormal components:", np.round(norm_e, 4))
+    assert np.allclose(tang_e, 1.0, atol=1e-12)                  # conforming: ∫_e of the basis is 1
+    assert abs(norm_e[0] - norm_e[1]) > 0.1 * abs(norm_e[0])      # but the normal part jumps
 
 # %% [markdown]
 # ## 5. d, ⋆, δ and the Hodge Laplacian (Eq. 17, 18)
@@ -351,10 +376,13 @@ if DEMO:
     rows.append(("M = Mᵀ", abs(M - M.T).max() / abs(M).max()))
     for name, val in rows:
         print(f"  {name:32s} {val:.1e}")
+        assert val < 1e-12, name
     ico = families.icosphere(4)
     Mi = E.hodge_laplacian_1(ico)
     print("nonzeros per row of M (Eq. 18): icosphere(4)", round(Mi.nnz / Mi.shape[0], 3),
           " irregular Delaunay sphere", round(M.nnz / M.shape[0], 3))
+    # the stencil of Fig. 6: e and the other edges at v_i and v_j, 11 when both have valence 6
+    assert 10.9 < Mi.nnz / Mi.shape[0] <= 11
 
 # %% [markdown]
 # **Eq. 18 (erratum E10).** Written out for the edge `e_ij` with the face
@@ -414,6 +442,12 @@ if DEMO:
     print("curl of exact, div of coexact, both of harmonic:",
           f"{abs(E.d1(eight) @ dec8.exact).max():.1e} {abs(E.delta1(eight) @ dec8.coexact).max():.1e}",
           f"{abs(E.d1(eight) @ dec8.harmonic).max():.1e} {abs(E.delta1(eight) @ dec8.harmonic).max():.1e}")
+    assert (E.star1(eight).diagonal() > 0).all() and E.harmonic_basis(eight).shape[1] == 2 * eight.genus
+    assert all(abs(x @ (s1e * y)) < 1e-12 * nrm(c8) ** 2 for x, y in
+               ((dec8.exact, dec8.coexact), (dec8.exact, dec8.harmonic), (dec8.coexact, dec8.harmonic)))
+    sc_d, sc_c = abs(E.d1(eight) @ c8).max(), abs(E.delta1(eight) @ c8).max()
+    assert abs(E.d1(eight) @ dec8.exact).max() < 1e-10 * sc_d and abs(E.d1(eight) @ dec8.harmonic).max() < 1e-10 * sc_d
+    assert max(abs(E.delta1(eight) @ x).max() for x in (dec8.coexact, dec8.harmonic)) < 1e-10 * sc_c
 
     def vertex_field(m, c):
         """Whitney field averaged at vertices (for drawing only), tangent to the vertex normal."""
@@ -428,39 +462,16 @@ if DEMO:
         acc -= np.einsum("vi,vi->v", acc, n)[:, None] * n
         return acc
 
-    def streamlines(m, fields, titles, path, n_seeds=300, seed_faces=None):
-        surf = pv_surface(m)
-        diag = float(np.linalg.norm(m.V.max(0) - m.V.min(0)))
-        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
-        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(380 * len(fields), 400))
-        rng = np.random.default_rng(0)
-        for k, (c_, ttl) in enumerate(zip(fields, titles)):
-            p.subplot(0, k)
-            s = surf.copy()
-            vf = vertex_field(m, c_)
-            s["v"] = vf / max(np.linalg.norm(vf, axis=1).max(), 1e-300)
-            fsel = rng.choice(m.n_faces, size=min(n_seeds, m.n_faces), replace=False)
-            seeds = pv.PolyData(m.V[m.F[fsel]].mean(axis=1))
-            p.add_mesh(surf, color="white")
-            try:
-                sl = s.streamlines_from_source(seeds, vectors="v", surface_streamlines=True,
-                                               max_length=0.5 * diag, integration_direction="both")
-                if sl.n_points:
-                    p.add_mesh(sl, color="crimson", line_width=2)
-            except Exception as exc:  # noqa: BLE001 - drawing only; fall back to arrows
-                print("streamlines failed, drawing arrows:", exc)
-                p.add_mesh(s.glyph(orient="v", scale=False, factor=0.02 * diag), color="crimson")
-            p.add_text(ttl, font_size=10)
-            p.camera_position = view
-        p.screenshot(str(path))
-        p.close()
-        return path
+    def streamlines(m, fields, titles, name, marks=None, strokes=()):
+        """Draw 1-forms as fields (Whitney, averaged at vertices) by LIC: refimpl.plotting."""
+        return plotting.draw_fields(m, [vertex_field(m, c_) for c_ in fields], titles, name,
+                                    singularities=marks, strokes=strokes)
 
     H8 = E.harmonic_basis(eight)
-    print("written", streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
-                                 FIG / "02_harmonic_eight.png"))
-    print("written", streamlines(eight, [c8, dec8.exact, dec8.coexact, dec8.harmonic],
-                                 ["c", "d α", "δ β", "h"], FIG / "02_decomposition_eight.png"))
+    streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
+                                 "02_harmonic_eight.png")
+    streamlines(eight, [c8, dec8.exact, dec8.coexact, dec8.harmonic],
+                                 ["c", "d α", "δ β", "h"], "02_decomposition_eight.png")
 
 # %% [markdown]
 # ## 7. Rates, computed live
@@ -510,6 +521,8 @@ if DEMO:
     for row in table:
         print(" ".join(f"{v:.3e}" for v in row))
     print(f"rates: nonlinear {rate(1):.2f}, spectrum l=1 {rate(3):.2f}, l=2 {rate(4):.2f}")
+    assert abs(rate(1) - 1) < 0.15 and abs(rate(3) - 2) < 0.15 and abs(rate(4) - 2) < 0.15
+    assert table[:, 2].max() < 1e-13     # the Killing field is reproduced to rounding
 
     # Torus of revolution (R, r) = (1, 0.4): the harmonic forms whose periods around the
     # two generating loops are (2π, 0) and (0, 2π), i.e. the classes of dφ and dθ, have
@@ -540,7 +553,16 @@ if DEMO:
     for row in ttab:
         print(" ".join(f"{v:.3e}" for v in row))
     print(f"torus harmonic norms: rates {trate[0]:.2f}, {trate[1]:.2f} (theory 2)")
-    assert all(1.8 <= q <= 2.3 for q in trate)
+    assert all(abs(q - 2) < 0.15 for q in trate)
+    from refimpl import plotting
+
+    plotting.convergence_plot(
+        {"Whitney L2 error, nonlinear field": table[:, 0], "λ(l=1) = 2": table[:, 0], "λ(l=2) = 6": table[:, 0],
+         "torus ‖h‖², class dφ": ttab[:, 0], "torus ‖h‖², class dθ": ttab[:, 0]},
+        {"Whitney L2 error, nonlinear field": (table[:, 1], 1), "λ(l=1) = 2": (table[:, 3], 2),
+         "λ(l=2) = 6": (table[:, 4], 2), "torus ‖h‖², class dφ": (ttab[:, 1], 2),
+         "torus ‖h‖², class dθ": (ttab[:, 2], 2)},
+        "02_convergence.png", title="Edge-based (DEC / Whitney) convergence", ylabel="error (relative for λ and ‖h‖²)")
 
 # %% [markdown]
 # ## 8. Design after Fisher et al. 2007 (§4)
@@ -591,13 +613,16 @@ if DEMO:
     s2v[low] = 1.0 / spot.barycentric_areas[low]
     pair = E.design(spot, s=s2v, kind="barycentric")
     print("single source: removed mean", one.s_mean, "; pair: removed mean", pair.s_mean)
+    assert abs(one.s_mean[0]) > 0.01 and abs(pair.s_mean[0]) < 1e-15   # only the unbalanced source is corrected
     path = E.face_path(spot, int(np.argmin(spot.V[spot.F].mean(1)[:, 0])),
                        int(np.argmax(spot.V[spot.F].mean(1)[:, 0])))
     stroke = E.design(spot, s=s2v, constraints=E.stroke_constraints(spot, path, weight=1e3),
                       kind="barycentric")
-    print("written", streamlines(spot, [one.c, pair.c, stroke.c],
-                                 ["single source", "source + sink", "source + sink + stroke"],
-                                 FIG / "02_design_spot.png"))
+    src = plotting.singularities_at(spot, {top: 1}, on="vertex")        # sources and sinks have index +1
+    both = plotting.singularities_at(spot, {top: 1, low: 1}, on="vertex")
+    streamlines(spot, [one.c, pair.c, stroke.c], ["single source", "source + sink", "source + sink + stroke"],
+                "02_design_spot.png", marks=[src, both, both],
+                strokes=[[], [], [spot.V[spot.F[path]].mean(axis=1)]])
 
     camel = TriMesh.from_file(SHARED / "camelhead.off")
     cc = camel.V[camel.F].mean(axis=1)
@@ -615,9 +640,7 @@ if DEMO:
     for name, bc, kw in (("tangential", "tangential", {}), ("normal", "normal", {}),
                          ("angle pi/4", "angle", {"beta": np.pi / 4}),
                          ("angle down", "angle", {"beta": beta_down}), ("free", "free", {})):
-        t0 = time.perf_counter()
         runs[name] = E.design(camel, s=sc, boundary=bc, kind="barycentric", **kw)
-        print(f"camelhead {name:10s} {time.perf_counter() - t0:.2f} s")
     # the angle the Whitney field makes at each boundary-edge midpoint, against β (mod π)
     kk = np.argmax(camel.face_edges[bf_c] == be_c[:, None], axis=1)
     Bm = np.full((len(be_c), 3), 0.5)
@@ -628,10 +651,10 @@ if DEMO:
         miss = np.abs(np.angle(np.exp(2j * (got - beta_)))) / 2  # difference mod π
         print(f"{name}: max |angle - β| mod π over {len(be_c)} boundary edges = {miss.max():.1e} rad")
         assert miss.max() < 1e-8
-    print("written", streamlines(camel, [r.c for r in runs.values()],
+    streamlines(camel, [r.c for r in runs.values()],
                                  ["tangential", "normal", "fixed angle pi/4",
                                   "fixed angle, leave downwards", "free"],
-                                 FIG / "02_boundary_camelhead.png"))
+                                 "02_boundary_camelhead.png", marks=plotting.singularities_at(camel, {mid: 1}))
 
 # %% [markdown]
 # ### 8.1 The free boundary condition (§4.4, Fig. 9)
@@ -730,10 +753,16 @@ if DEMO:
         print(f"{r_[0]:.4f} {r_[1]:6d} {r_[2]:5d} {r_[3]:10d} {fis}  {r_[5]:.3e}  "
               f"{r_[6]:.1e}  {r_[7]:.3f}  {r_[8]:.3f}")
     hs, l3 = np.array([r_[0] for r_ in rows]), np.array([r_[5] for r_ in rows])
+    for r_ in rows:
+        assert r_[3] == 2 and r_[4] in (-1, r_[2] - 1)   # free: the 2 parallel fields; Fisher's: |V_b| − 1
+        assert r_[6] < 1e-8 and min(r_[7], r_[8]) > 0.9   # only free reproduces a constant field
+    assert np.all(np.diff(l3) < 0)                        # λ3(free) has no positive limit
     print(f"λ3(free) -> 0 at the fitted rate {np.polyfit(np.log(hs), np.log(l3), 1)[0]:.2f} "
           "(the continuum has no gap); tangential's first eigenvalue stays at",
           f"{np.sort(ssla.eigsh(E.hodge_laplacian_1(dk), k=1, M=S1b, sigma=-1e-3, which='LM', return_eigenvectors=False))[0]:.3f}",
           "(Neumann-type j'_11² = 3.390)")
+    lam_t = np.sort(ssla.eigsh(E.hodge_laplacian_1(dk), k=1, M=S1b, sigma=-1e-3, which='LM', return_eigenvectors=False))[0]
+    assert abs(lam_t - 3.390) < 0.01 * 3.390
 
     # Off disks: exact null fields of the free stack vs the count −χ = 2g + b − 2 on
     # jittered (symmetry-free) meshes, dense SVD; "+2" = parallel fields (flat, circumcentric).
@@ -778,6 +807,8 @@ if DEMO:
         chi = mm.n_vertices - mm.n_edges + mm.n_faces
         print(f"{name:16s} {mm.n_edges:5d} {-chi:5d}  {got[0][0]:11d} / {got[1][0]:d}"
               f"{'':16s}{got[0][1]:.1e} / {got[1][1]:.1e}")
+        # −χ null fields, plus the 2 parallel fields of a flat mesh with the circumcentric star
+        assert got[1][0] == -chi and got[0][0] == -chi + (2 if name.startswith("annulus") else 0), name
 
     # Fig. 9 situation: one stroke across a flat disk, the three boundary conditions. The
     # stroke is drawn as the vector constraints Z1-Z3 of the faces along it with the curve's
@@ -791,8 +822,8 @@ if DEMO:
     for sname, (yc, dyc) in curves.items():
         xs = np.linspace(-0.65, 0.65, 6)
         way = [near(x, yc(x)) for x in xs]
-        path = np.unique(np.concatenate([E.face_path(disk, a, b)
-                                         for a, b in zip(way[:-1], way[1:])]))
+        ordered = np.concatenate([E.face_path(disk, a, b) for a, b in zip(way[:-1], way[1:])])
+        path = np.unique(ordered)
         xp = cen[path, 0]
         tang = np.stack([np.ones_like(xp), dyc(xp), 0 * xp], axis=1)
         tang /= np.linalg.norm(tang, axis=1, keepdims=True)
@@ -805,9 +836,10 @@ if DEMO:
             print(f"{sname:8s} {bc:10s} Σ|boundary flux| {np.abs(Phi @ D_.c).sum():.3e}  "
                   f"Σ|boundary circulation| {np.abs(D_.c[be9]).sum():.3e}  "
                   f"max|c| {np.abs(D_.c).max():.3e}")
-        print("written", streamlines(disk, [r_.c for r_ in runs9.values()],
+        assert np.abs(runs9["normal"].c[be9]).sum() < 1e-12   # normal: no circulation along the boundary
+        streamlines(disk, [r_.c for r_ in runs9.values()],
                                      ["tangential", "normal", "free"],
-                                     FIG / f"02_boundary_disk_{sname}.png", n_seeds=70))
+                                     f"02_boundary_disk_{sname}.png", strokes=[cen[ordered]])
 
 # %% [markdown]
 # ### Re-solving after a constraint change
@@ -834,6 +866,7 @@ if DEMO:
     t_full = time.perf_counter() - t0
     print(f"first solve {t_first:.2f} s, re-solve {t_fast:.3f} s, refactor {t_full:.2f} s: "
           f"{t_full / t_fast:.0f}x; difference {abs(c_fast - c_full).max() / abs(c_full).max():.1e}")
+    assert abs(c_fast - c_full).max() < 1e-12 * abs(c_full).max()   # Woodbury = refactorization
 
 # %% [markdown]
 # ## 9. Pros and cons, measured
@@ -859,5 +892,6 @@ if DEMO:
 if DEMO:
     for name in ("spot.obj", "3holes.off", "fertility.off", "eight.off", "kitten.obj"):
         m = TriMesh.from_file(SHARED / name)
-        print(f"{name:16s} edges with circumcentric ⋆1 <= 0: {int((E.star1(m).diagonal() <= 0).sum())}"
-              f" of {m.n_edges}")
+        n_bad = int((E.star1(m).diagonal() <= 0).sum())
+        print(f"{name:16s} edges with circumcentric ⋆1 <= 0: {n_bad} of {m.n_edges}")
+        assert (n_bad == 0) == (name in ("eight.off", "kitten.obj"))   # the Delaunay ones
