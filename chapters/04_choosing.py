@@ -241,7 +241,7 @@ if DEMO:
 #
 # Then at three Gauss points of every interior edge we evaluate the
 # reconstruction from both faces, rotate one face onto the other about the
-# edge (the hinge map, Part I §5, Fig. 4) and split the difference into its
+# edge (the hinge map, Part I §6, Fig. 4) and split the difference into its
 # component **along** the edge (tangential) and **across** it, in the face
 # plane (normal). The size reported is the root of
 # `Σ_e a_e · mean_e(jump²)` with `a_e` a third of the two face areas, so that
@@ -332,6 +332,15 @@ if DEMO:
     R_CONT = {k: rate(cont[:, 0], cont[:, i]) for k, i in
               (("face_t", 1), ("face_n", 2), ("edge_n", 4), ("vert_t", 5), ("vert_n", 6))}
     print("fitted rates:", {k: round(v, 3) for k, v in R_CONT.items()})
+    from refimpl import plotting
+
+    plotting.convergence_plot(cont[:, 0], {"face, tangential jump": (cont[:, 1] / u_norm, 1),
+                                           "face, normal jump": (cont[:, 2] / u_norm, 1),
+                                           "edge, normal jump": (cont[:, 4] / u_norm, 1),
+                                           "vertex, tangential (hinge)": (cont[:, 5] / u_norm, 2),
+                                           "vertex, normal (hinge)": (cont[:, 6] / u_norm, 2)},
+                              "04_continuity.png", title="Jumps across edges of a smooth field on icospheres",
+                              ylabel="largest jump / ‖u‖")
     assert 0.85 < R_CONT["face_t"] < 1.15 and 0.85 < R_CONT["face_n"] < 1.15  # O(h)
     assert (cont[:, 3] / u_norm).max() < 1e-14  # Whitney: tangential component exactly shared
     assert 0.85 < R_CONT["edge_n"] < 1.15  # O(h) normal jump
@@ -392,6 +401,10 @@ if DEMO:
     for row in spread:
         print("  " + "  ".join(f"{x:.2e}" for x in (row[0], *(row[1:] / u_norm))))
     print(f"fitted rates: face {R_SPREAD[0]:.3f}, edge {R_SPREAD[1]:.3f}, vertex {R_SPREAD[2]:.3f}")
+    plotting.convergence_plot(spread[:, 0], {"face": (spread[:, 1] / u_norm, 1), "edge": (spread[:, 2] / u_norm, 1),
+                                             "vertex": (spread[:, 3] / u_norm, 2)},
+                              "04_vertex_spread.png", title="Spread of the corner values at a vertex",
+                              ylabel="spread / ‖u‖")
     assert 0.85 < R_SPREAD[0] < 1.15 and 0.85 < R_SPREAD[1] < 1.15 and R_SPREAD[2] > 1.85
     claim("face", "con", "no clear vector at vertices", "I §7",
           f"corner values at a vertex spread O(h^{R_SPREAD[0]:.2f})", True)
@@ -469,6 +482,8 @@ if DEMO:
     for row in hodge_rows:
         print("  " + "  ".join(f"{v:.3e}" for v in row))
     print(f"fitted rates of the gradient part: face {R_HODGE[0]:.3f}, edge {R_HODGE[1]:.3f} (theory 1)")
+    plotting.convergence_plot(hodge_rows[:, 0], {"face ∇f": (hodge_rows[:, 1], 1), "edge dα": (hodge_rows[:, 2], 1)},
+                              "04_hodge.png", title="Gradient part of the Hodge decomposition", ylabel="L2 error")
     assert 0.9 < R_HODGE[0] < 1.1 and 0.9 < R_HODGE[1] < 1.1
     assert hodge_rows[:, 3:].max() < 1e-13  # orthogonal to round-off, relative to ‖u‖²
 
@@ -687,6 +702,9 @@ if DEMO:
     for L, row in zip(LEVELS, spec):
         print(f"  {L}      {row[0]:.4f}  " + "  ".join(f"{v:15.3e}" for v in row[1:]))
     print("fitted rates: " + ", ".join(f"{k} {v:.2f}" for k, v in R_SPEC.items()))
+    plotting.convergence_plot(spec[:, 0], {n_: (spec[:, i + 1], 2) for i, n_ in enumerate(names)},
+                              "04_spectra.png", title="Vector Laplacian spectra on icospheres, three representations",
+                              ylabel="relative eigenvalue error")
     assert all(1.8 < v < 2.3 for v in R_SPEC.values())
     claim("face", "pro", "simple differential operators (mixed FEM)", "I §7",
           f"Eq. 15 spectrum O(h^{min(R_SPEC['face l=1'], R_SPEC['face l=2']):.2f}); "
@@ -742,6 +760,9 @@ if DEMO:
     for row in lam:
         print(f"  {row[0]:.4f}  {row[1]:.6f}  {row[2]:.6f}")
     print(f"rates: face {R_SMOOTH[0]:.3f}, vertex {R_SMOOTH[1]:.3f}")
+    plotting.convergence_plot(lam[:, 0], {"face": (np.abs(lam[:, 1] - N_SYM), 2), "vertex": (np.abs(lam[:, 2] - N_SYM), 2)},
+                              "04_smoothest.png", title="Smoothest 4-direction field on icospheres: λ → 4",
+                              ylabel="|λ − 4|")
     assert R_SMOOTH[0] > 1.8 and R_SMOOTH[1] > 1.8
 
     m = EIGHT
@@ -794,53 +815,22 @@ if DEMO:
           "refimpl.edge has no n-field: nothing to measure", True)
 
 # %% [markdown]
-# The picture: the two cross fields on `eight.off`, face field (left, one
-# cross per sampled face) and vertex field (right, one cross per sampled
-# vertex), with their singularities (red: index −1/4, blue: +1/4).
+# The picture: the two cross fields on `eight.off`, face field (left) and
+# vertex field (right), drawn by line integral convolution of their four
+# directions, with their singularities coloured by index (the palette of every
+# figure of the book: warm positive, cool negative).
 
 # %%
 if DEMO:
-    import pyvista as pv
+    from refimpl import plotting
 
-    pv.OFF_SCREEN = True
-    FIG.mkdir(parents=True, exist_ok=True)
-
-    def crosses(points, d1, normals, h):
-        """Line segments of the 4 directions ±d1, ±(n × d1) at the points (a cross per point)."""
-        d2 = np.cross(normals, d1)
-        ends = np.concatenate([points - d1 * h, points + d1 * h, points - d2 * h, points + d2 * h])
-        k = len(points)
-        lines = np.column_stack([np.full(2 * k, 2), np.r_[np.arange(k), 2 * k + np.arange(k)],
-                                 np.r_[k + np.arange(k), 3 * k + np.arange(k)]]).ravel()
-        return pv.PolyData(ends, lines=lines)
-
-    h8 = EIGHT.mean_edge_length
-    surf = pv.PolyData(np.asarray(EIGHT.V), np.hstack([np.full((EIGHT.n_faces, 1), 3), EIGHT.F]).ravel())
-    pf = np.arange(0, EIGHT.n_faces, 10)
-    pv_ = np.arange(0, EIGHT.n_vertices, 5)
-    view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(EIGHT.V), axis=0)))]  # look at the flat side
-    d_face = u_face[pf] / np.linalg.norm(u_face[pf], axis=1, keepdims=True)
-    d_vert = vertex.vertex_to_world(EIGHT, np.exp(1j * np.angle(u_vert) / N_SYM))[pv_]
-    panels = [("face-based (Part I)", EIGHT.V[EIGHT.F[pf]].mean(axis=1), d_face, EIGHT.face_normals[pf], cf),
-              ("vertex-based (Part III)", np.asarray(EIGHT.V)[pv_], d_vert, EIGHT.vertex_normals[pv_], cv)]
-    p = pv.Plotter(off_screen=True, shape=(1, 2), window_size=(900, 760))
-    for k, (title, P, D, Nn, centres) in enumerate(panels):
-        p.subplot(0, k)
-        p.add_mesh(surf, color="white")
-        p.add_mesh(crosses(P, D, Nn, 1.2 * h8), color="black", line_width=1)
-        vals = list(sing_f.values()) if k == 0 else list(sing_v.values())
-        for sgn, col in ((-1, "crimson"), (1, "royalblue")):
-            sel = np.array([float(x) * sgn > 0 for x in vals])
-            if sel.any():
-                p.add_mesh(pv.PolyData(centres[sel]).glyph(geom=pv.Sphere(radius=1.5 * h8), scale=False,
-                                                            orient=False),
-                           color=col)
-        p.add_text(f"{title}: {len(vals)} singularities", font_size=10)
-        p.camera_position = view
-        p.camera.zoom(1.25)
-    p.screenshot(str(FIG / "04_cross_fields_eight.png"))
-    p.close()
-    print("written", FIG / "04_cross_fields_eight.png")
+    marks_f = (cf, np.array([float(x) for x in sing_f.values()]))
+    marks_v = (cv, np.array([float(x) for x in sing_v.values()]))
+    d_vert = vertex.vertex_to_world(EIGHT, np.exp(1j * np.angle(u_vert) / N_SYM))
+    plotting.draw_fields(EIGHT, [u_face, d_vert],
+                         [f"face-based (Part I): {len(sing_f)} singularities",
+                          f"vertex-based (Part III): {len(sing_v)} singularities"],
+                         "04_cross_fields_eight.png", n=N_SYM, singularities=[marks_f, marks_v], panel_px=(520, 480))
 
 # %% [markdown]
 # ## 6. Cost: building the operators and one solve

@@ -506,7 +506,8 @@ def convergence_plot(h, series: dict, name: str, *, title="", xlabel="mean edge 
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    outside = len(series) > 3          # many series: the legend goes beside the axes, not over the data
+    fig, ax = plt.subplots(figsize=(9.6 if outside else 6.4, 4.2), dpi=100)
     rates, all_h, all_e = {}, [], []
     theories = {}
     for label, (err, theory) in series.items():
@@ -549,7 +550,10 @@ def convergence_plot(h, series: dict, name: str, *, title="", xlabel="mean edge 
     ax.set_xlim(hmin / 1.15, hmax * 1.3)
     if title:
         ax.set_title(title, fontsize=11)
-    ax.legend(fontsize=9, loc="upper left")
+    if outside:
+        ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    else:
+        ax.legend(fontsize=9, loc="upper left")
     fig.tight_layout()
     path = figures_dir() / name
     fig.savefig(path)
