@@ -144,7 +144,15 @@ def cell_lines(ch: Chapter, nb) -> list[int]:
 # ----------------------------------------------------------------------------------------------
 
 MARKER_OPEN = re.compile(r"^(?P<fence>`{3,})\s*(?P<kind>eq|fig)\s+(?P<num>\d+)\s*$")
-MARKER_KEYS = {"eq": {"tex", "code", "check", "test", "cell", "note"}, "fig": {"note"}}
+MARKER_KEYS = {"eq": {"tex", "code", "check", "test", "cell", "note"}, "fig": {"note", "image"}}
+
+# Figures of the notes the chapters deliberately do not redraw, and why (shown in the index).
+FIGURES_OUT_OF_SCOPE = {
+    11: "a gallery of texture-synthesis renderings: texture synthesis is outside refimpl, which "
+        "computes the fields (chapter 02 draws the same designs by LIC)",
+    12: "tilt textures (Andersen et al. 2009) displace a surface along an edge-based tilt field: "
+        "a geometric-texture application, not an operator of the notes",
+}
 
 
 @dataclasses.dataclass
@@ -717,6 +725,9 @@ def eq_card(mk: Marker, ch: Chapter, lines: list[int], next_code: int | None, li
         raise BuildError(f"{where}: 'cell: next' but no code cell follows")
     for note in mk.fields.get("note", []):
         rows.append(f'<div class="rb-row rb-note"><span class="rb-key">note</span> {html.escape(note)}</div>')
+    for img in mk.items("image"):
+        rows.append(f'<div class="rb-row"><span class="rb-key">image</span> <a href="{ch.name}/{html.escape(img)}">'
+                    f'<code>{html.escape(img)}</code></a> (below)</div>')
     title = "Eq." if mk.kind == "eq" else "Fig."
     label = (f'{title} {mk.number} of the notes' if mk.kind == "eq"
              else f"The analogue of the notes' Fig. {mk.number}")
@@ -743,7 +754,8 @@ class Page:
         return specific or got
 
 
-def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Links, src_dir: Path) -> Page:
+def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Links, src_dir: Path,
+                   cards_elsewhere: dict[int, tuple[str, str]] | None = None) -> Page:
     lines = cell_lines(ch, nb)
     counter = MathCounter()
     parts: list[str] = []
@@ -816,7 +828,7 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
             note_mentions("\n".join(ln for ln in cell.source.splitlines() if ln.lstrip().startswith("#")))
             fence = "`" * max(3, 1 + max((len(r) for r in re.findall(r"`+", cell.source)), default=0))
             parts.append(f'<a id="cell-{idx}"></a>\n\n{fence}python\n{cell.source}\n{fence}')
-            for j, o in enumerate(cell.get("outputs", [])):
+            for j, o in enumerate(coalesce_streams(cell.get("outputs", []))):
                 rendered, imgs = render_output(o, ch.name, idx, j, fig_dir, where, counter)
                 n_images += imgs
                 if rendered:
@@ -826,12 +838,37 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
                      f'<code>{html.escape(ch.rel)}</code></a> (as executed for this build)</p>')
     page_md = "\n\n".join(parts)
     page = Page(ch.name, title, page_md, counter.n, n_images, sections, mentions, markers, title_id)
-    page.markdown += "\n\n" + chapter_equation_table(page, live, links, counter)
+    page.markdown += "\n\n" + chapter_equation_table(page, live, links, counter, cards_elsewhere or {})
     page.math = counter.n
     return page
 
 
+def coalesce_streams(outputs: list) -> list:
+    """One output per run of consecutive prints to the same stream: one box, not one per print."""
+    out: list = []
+    for o in outputs:
+        if (o.get("output_type") == "stream" and out and out[-1].get("output_type") == "stream"
+                and out[-1].get("name") == o.get("name")):
+            merged = dict(out[-1])
+            merged["text"] = out[-1].get("text", "") + o.get("text", "")
+            out[-1] = merged
+        else:
+            out.append(o)
+    return out
+
+
+def strip_build_paths(text: str) -> str:
+    """Absolute paths of the checkout or of the build's scratch folders become relative ones."""
+    for prefix in sorted(BUILD_PATHS, key=len, reverse=True):
+        text = text.replace(prefix + os.sep, "").replace(prefix, ".")
+    return text
+
+
+BUILD_PATHS: set[str] = {str(ROOT)}
+
+
 def _pre(text: str, cls: str) -> str:
+    text = strip_build_paths(text)
     if len(text) > 20000:  # a runaway print would bury the page; the notebook keeps it all
         text = text[:20000] + f"\n… ({len(text) - 20000} more characters cut by the book build)"
     return f'<pre class="{cls}"><code>{html.escape(text.rstrip())}</code></pre>'
@@ -879,7 +916,8 @@ def render_output(o, chapter: str, cell: int, j: int, fig_dir: Path, where: str,
     return "", 0
 
 
-def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCounter) -> str:
+def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCounter,
+                           cards_elsewhere: dict[int, tuple[str, str]]) -> str:
     eqs = sorted(set(page.mentions["eq"]) | {m.number for m in page.markers if m.kind == "eq"})
     rows = ["## Equations in this chapter {#equations}", "",
             "Every equation of the notes this chapter covers: where, the code that implements it and the "
@@ -891,6 +929,12 @@ def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCo
         return "\n".join(rows)
     rows += ['<table class="rb-eqtable">', "<thead><tr><th>Eq.</th><th>where</th><th>code</th><th>checks</th></tr></thead>",
              "<tbody>"]
+    def elsewhere(n: int) -> str:
+        if n in cards_elsewhere and cards_elsewhere[n][0] != page.name:
+            other, anchor = cards_elsewhere[n]
+            return f'implemented in <a href="{other}.html#{anchor}">{html.escape(other)}</a> (its card)'
+        return '<span class=rb-missing>discussed here, no implementation card</span>'
+
     for n in eqs:
         mks = [m for m in page.markers if m.kind == "eq" and m.number == n]
         where = [f'<a href="#{m.anchor}">card</a>' for m in mks[:1]]
@@ -899,7 +943,7 @@ def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCo
                 for m in mks for ref in m.items("code")]
         checks = checks_for_equation(n, mks, live, links)
         rows.append(f"<tr><td>{n}</td><td>{'<br>'.join(where) or '–'}</td>"
-                    f"<td>{'<br>'.join(code) or '<span class=rb-missing>no eq marker yet</span>'}</td>"
+                    f"<td>{'<br>'.join(code) or elsewhere(n)}</td>"
                     f"<td>{'<br>'.join(checks) or '<span class=rb-missing>none</span>'}</td></tr>")
     rows += ["</tbody>", "</table>"]
     return "\n".join(rows)
@@ -929,30 +973,49 @@ def render_index(pages: list[Page], live: Live, links: Links, extra: list[tuple[
     for name, title in extra:
         lines.append(f"- [{title}]({name}.md)")
     for kind, count, label in (("eq", N_EQUATIONS, "Equations"), ("fig", N_FIGURES, "Figures")):
-        covered = 0
+        covered, mentioned = 0, 0
         body = []
         for n in range(1, count + 1):
-            cells = []
+            cells, mention_cells = [], []
             for p in pages:
+                starred = set()
                 for m in p.markers:
                     if m.kind == kind and m.number == n:
+                        starred.add(m.section[0])
+                        img = "".join(f' · <code>{html.escape(i)}</code>' for i in m.items("image"))
                         cells.append(f'<a href="{p.name}.html#{m.anchor}">★ {html.escape(p.name)}'
-                                     f'{" · " + html.escape(m.section[1]) if m.section[1] else ""}</a>')
+                                     f'{" · " + html.escape(m.section[1]) if m.section[1] else ""}</a>{img}')
                 for sid, stitle in p.where(kind, n):
+                    if sid in starred:
+                        continue  # the card's own section is listed once, starred
                     target = f"{p.name}.html#{sid}"
-                    cells.append(f'<a href="{target}">{html.escape(p.name)}'
-                                 f'{" · " + html.escape(stitle) if stitle else ""}</a>')
-            covered += bool(cells)
+                    mention_cells.append(f'<a href="{target}">{html.escape(p.name)}'
+                                         f'{" · " + html.escape(stitle) if stitle else ""}</a>')
+            if cells:
+                covered += 1
+            elif mention_cells:
+                mentioned += 1
+            if cells:
+                what = "<br>".join(cells + [f'<span class="rb-detail">also: {c}</span>' for c in mention_cells])
+            elif kind == "fig" and n in FIGURES_OUT_OF_SCOPE:
+                what = f'<span class=rb-missing>not redrawn: {html.escape(FIGURES_OUT_OF_SCOPE[n])}</span>'
+            elif mention_cells:
+                what = "<br>".join(mention_cells) + " <span class=rb-missing>(mentioned only, no card)</span>"
+            else:
+                what = '<span class=rb-missing>not covered yet</span>'
             checks = []
             if kind == "eq":
                 mks = [m for p in pages for m in p.markers if m.kind == "eq" and m.number == n]
                 checks = checks_for_equation(n, mks, live, links)
-            row = (f"<tr><td>{n}</td><td>{'<br>'.join(cells) or '<span class=rb-missing>not covered yet</span>'}</td>"
+            row = (f"<tr><td>{n}</td><td>{what}</td>"
                    + (f"<td>{'<br>'.join(checks) or '–'}</td>" if kind == "eq" else "") + "</tr>")
             body.append(row)
-        head = "<tr><th>#</th><th>chapter · section (★ = equation card)</th>" + ("<th>checks (live)</th>" if kind == "eq" else "") + "</tr>"
+        head = ("<tr><th>#</th><th>chapter · section (★ = " + ("equation card" if kind == "eq" else
+                "the book's figure for it, with its image") + ")</th>"
+                + ("<th>checks (live)</th>" if kind == "eq" else "") + "</tr>")
         lines += ["", f"## {label} of the notes {{#{label.lower()}}}", "",
-                  f"{covered} of {count} are covered by the chapters built here.", "",
+                  f"{covered} of {count} have a {'card' if kind == 'eq' else 'figure'} in the chapters built here"
+                  + (f"; {mentioned} more are only mentioned." if mentioned else "."), "",
                   f'<table class="rb-eqtable"><thead>{head}</thead><tbody>', *body, "</tbody></table>"]
     return "\n".join(lines) + "\n"
 
@@ -1131,9 +1194,15 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     t = time.perf_counter()
     links = Links()
     pages = []
+    cards: dict[int, tuple[str, str]] = {}
+    for c in chapters:
+        for m in markers[c.name]:
+            if m.kind == "eq":
+                cards.setdefault(m.number, (c.name, m.anchor))
+    BUILD_PATHS.update({str(build_dir), str(out)})
     for c in chapters:
         nb = nbformat.reads(results[c.name]["notebook"], as_version=4)
-        pages.append(render_chapter(c, nb, markers[c.name], live, links, src_dir))
+        pages.append(render_chapter(c, nb, markers[c.name], live, links, src_dir, cards))
     for p in pages:
         (src_dir / f"{p.name}.md").write_text(p.markdown + "\n", encoding="utf-8")
     extra: list[tuple[str, str]] = []

@@ -12,6 +12,8 @@ Playwright's own browser download is never used). For every ``*.html`` page:
   a non-empty box and no ``merror``, as ``book-manifest.json`` says the build put on the page;
 * every ``<img>`` loaded (``complete`` and ``naturalWidth > 0``), and no fewer than the manifest's;
 * every link into the site resolves: the file exists and its ``#fragment`` names an element;
+* nothing in ``<main>`` is wider than the page at a 1280 px viewport (wide content must
+  scroll in its own box);
 * no JavaScript error, and no request left 127.0.0.1 (the site must work offline; any other
   host is blocked and reported).
 
@@ -57,7 +59,26 @@ PAGE_PROBE = r"""
   const links = Array.from(document.querySelectorAll('a[href]')).map(a => a.href);
   const ids = Array.from(document.querySelectorAll('[id]')).map(e => e.id)
       .concat(Array.from(document.querySelectorAll('a[name]')).map(e => e.getAttribute('name')));
-  return {rawTex, nMath: maths.length, emptyMath, merror, imgs, links, ids};
+  // Overflow at this viewport: an element of <main> reaching past the right edge of <main>
+  // that no scrolling or clipping ancestor inside <main> contains.
+  const main = document.querySelector('main');
+  const overflow = [];
+  if (main) {
+    const right = main.getBoundingClientRect().right + 1;
+    for (const e of main.querySelectorAll('*')) {
+      if (e.closest('math') && e.tagName.toLowerCase() !== 'math') continue;
+      const r = e.getBoundingClientRect();
+      if (!(r.width > 0) || r.right <= right) continue;
+      let contained = false;
+      for (let a = e.parentElement; a && a !== main; a = a.parentElement) {
+        const ox = getComputedStyle(a).overflowX;
+        if (ox === 'auto' || ox === 'scroll' || ox === 'hidden') { contained = true; break; }
+      }
+      if (!contained) overflow.push(`${e.tagName.toLowerCase()}${e.className && typeof e.className === 'string' ? '.' + e.className.split(' ')[0] : ''} ends at ${Math.round(r.right)} px > ${Math.round(right)}`);
+      if (overflow.length >= 5) break;
+    }
+  }
+  return {rawTex, nMath: maths.length, emptyMath, merror, imgs, links, ids, overflow};
 }
 """
 
@@ -146,6 +167,8 @@ def check_site(site: Path, screenshot: tuple[str, Path] | None = None) -> list[s
                 n_content_imgs = len(info["imgs"])
                 if n_content_imgs < expect["images"]:
                     problems.append(f"{rel}: {n_content_imgs} images, the build wrote {expect['images']}")
+                for o in info.get("overflow", []):
+                    problems.append(f"{rel}: wider than the page at 1280 px: {o}")
                 for url in sorted(set(outside)):
                     problems.append(f"{rel}: requested a resource outside the site: {url}")
                 for e in errors:
