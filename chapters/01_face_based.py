@@ -558,6 +558,7 @@ if DEMO:
 #
 # ```fig 3
 # note: a smooth field on spot.obj (genus 0) split into curl-free and divergence-free parts, surface LIC coloured by magnitude
+# image: 01_fig3_spot.png
 # ```
 
 # %%

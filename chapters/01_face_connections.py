@@ -86,6 +86,7 @@ if DEMO:
 #
 # ```fig 4
 # note: a folded hinge; unfold, translate, rotate by φ, fold back — compared with exp(i(ρ+φ)) z
+# image: 01b_fig4_transport.png
 # ```
 #
 # Take a folded pair of triangles, a vector `u` in `L` and an extra rotation

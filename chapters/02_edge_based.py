@@ -252,13 +252,17 @@ print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_ge
 # `refimpl.edge.whitney(mesh, c, face, barycentric)` evaluates Eq. 16 at any
 # point; `whitney_basis` gives the three basis fields of a face, already
 # multiplied by the face-edge signs so that they refer to the canonically
-# oriented edges. Below: the basis field of one interior edge of a small disk,
-# drawn on its two faces (its support). Along the edge its tangential component
-# is constant, `1/|e|`; across the edge its normal component jumps, which is
-# the discontinuity the notes mention after Eq. 16.
+# oriented edges. Below, as in the notes' Fig. 5, one basis function of each
+# degree on a small flat disk: the hat function of a vertex (a 0-form is
+# interpolated piecewise linearly), the basis field of one interior edge on its
+# two faces (its support), and the constant $1/|t|$ of one face (a 2-form is
+# a density, constant per face). Along the edge the tangential component of the
+# 1-form basis is constant, $1/|e|$, from both sides; across the edge its normal
+# component jumps, which is the discontinuity the notes mention after Eq. 16.
 #
 # ```fig 5
-# note: the Whitney 1-form basis field of one interior edge of a small disk, drawn on its two faces
+# note: the Whitney bases of a small disk: the hat function of a vertex (0-form), the basis field of one interior edge on its two faces (1-form), the constant 1/|t| of one face (2-form)
+# image: 02_whitney_bases.png
 # ```
 
 # %%
@@ -400,6 +404,71 @@ if DEMO:
 # test: tests/test_edge_dec.py::test_eq18_row_as_printed_vs_corrected, tests/test_edge_dec.py::test_hodge_laplacian_structure
 # note: corrected row (errata E10): the second face term has a plus sign and the divergence bracket the opposite sign to the print, sums over edges oriented away from the vertex; star1 written for |e*|/|e|
 # ```
+
+# %% [markdown]
+# ### The stencil of Eq. 18 (the notes' Fig. 6)
+#
+# Which coefficients one row of $M$ touches, read off the assembled matrix
+# rather than from the formula: the curl part $d_1^\top \star_2 d_1$ couples
+# $e_{ij}$ to the edges of its two triangles, the divergence part
+# $\star_1 d_0 \star_0^{-1} d_0^\top \star_1$ to every edge that shares $v_i$
+# or $v_j$ with it. The cell asserts that the nonzeros of the row are exactly
+# that union, and draws the three pieces.
+#
+# ```fig 6
+# note: the nonzeros of the row of M (Eq. 18) of an interior edge of a flat disk: the two triangles' edges (curl part), the edges at v_i and at v_j (divergence part)
+# image: 02_fig6_stencil.png
+# ```
+
+# %%
+if DEMO:
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    from refimpl import plotting
+
+    def stencil(m, e):
+        """The row of M for edge e, split as in Fig. 6: (triangle edges, edges at v_i, edges at v_j)."""
+        vi, vj = m.edges[e]
+        tri_e = np.unique(m.face_edges[m.edge_faces[e]])
+        at_i = np.flatnonzero((m.edges == vi).any(axis=1))
+        at_j = np.flatnonzero((m.edges == vj).any(axis=1))
+        return tri_e, at_i, at_j
+
+    disk6 = families.flat_disk(4)
+    inner = ~disk6.is_boundary_vertex[disk6.edges].any(axis=1)
+    e6 = int(np.flatnonzero(inner)[np.argmin(np.linalg.norm(disk6.V[disk6.edges[inner]].mean(axis=1), axis=1))])
+    row = E.hodge_laplacian_1(disk6).tocsr()[e6]
+    nz = set(row.indices[np.abs(row.data) > 1e-12 * np.abs(row.data).max()].tolist())
+    tri_e, at_i, at_j = stencil(disk6, e6)
+    assert nz == set(tri_e) | set(at_i) | set(at_j)      # nothing else, nothing missing
+    print(f"row of edge {e6}: {len(nz)} nonzeros = {len(tri_e)} triangle edges ∪ {len(at_i)} edges at v_i"
+          f" ∪ {len(at_j)} edges at v_j")
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.8), dpi=100)
+    tri = mtri.Triangulation(disk6.V[:, 0], disk6.V[:, 1], disk6.F)
+    vi, vj = disk6.edges[e6]
+    mid6 = disk6.V[[vi, vj]].mean(axis=0)
+    for ax, sel, title in zip(axes, (tri_e, at_i, at_j),
+                              ("curl part: the two triangles of $e_{ij}$", "divergence part: edges at $v_i$",
+                               "divergence part: edges at $v_j$")):
+        ax.triplot(tri, color="0.8", linewidth=0.6)
+        if sel is tri_e:
+            ax.tripcolor(mtri.Triangulation(disk6.V[:, 0], disk6.V[:, 1], disk6.F[disk6.edge_faces[e6]]),
+                         np.ones(2), cmap="Oranges", vmin=0, vmax=4, alpha=0.7)
+        for k in sel:
+            ax.plot(*disk6.V[disk6.edges[k]][:, :2].T, color="#d95f02", linewidth=2.2)
+        ax.plot(*disk6.V[[vi, vj]][:, :2].T, color="royalblue", linewidth=3.5)
+        ax.annotate("$v_i$", disk6.V[vi, :2], xytext=(-14, -12), textcoords="offset points")
+        ax.annotate("$v_j$", disk6.V[vj, :2], xytext=(6, 4), textcoords="offset points")
+        ax.set_xlim(mid6[0] - 3 * disk6.mean_edge_length, mid6[0] + 3 * disk6.mean_edge_length)
+        ax.set_ylim(mid6[1] - 2.6 * disk6.mean_edge_length, mid6[1] + 2.6 * disk6.mean_edge_length)
+        ax.set_aspect("equal")
+        ax.axis("off")
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(plotting.figures_dir() / "02_fig6_stencil.png")
+    plt.close(fig)
 
 # %% [markdown]
 # ## 6. Hodge decomposition (Eq. 19) on a genus-2 surface
@@ -587,18 +656,22 @@ if DEMO:
 #
 # ```fig 7
 # note: spot.obj: a single source (the zero-mean correction spreads a uniform sink) and a balanced source/sink pair
+# image: 02_design_spot.png
 # ```
 #
 # ```fig 8
 # note: the source/sink pair reshaped by a stroke of edge constraints along a face path
+# image: 02_design_spot.png
 # ```
 #
 # ```fig 9
 # note: a flat disk with one stroke (vector constraints along a straight, then a curved path): tangential, normal and free boundary conditions; free is refimpl's derived condition (section 8.1, errata E30), not Liu et al.'s
+# image: 02_boundary_disk_straight.png, 02_boundary_disk_curved.png
 # ```
 #
 # ```fig 10
 # note: camelhead.off with a single source: tangential, normal, fixed angle pi/4, fixed angle per edge (the field leaves every boundary edge along the projected global -y, as in the notes' right panel) and free boundary conditions
+# image: 02_boundary_camelhead.png
 # ```
 
 # %%

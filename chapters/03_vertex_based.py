@@ -121,6 +121,10 @@ if DEMO:
         gap = np.abs(vertex.wrap_angle(rho.sum(axis=1) - K)).max()
         print(f"{name:13s} Σ K_t / 2π = {K.sum() / (2 * np.pi):+.12f}  (χ = {mesh.euler_characteristic})",
               f"  max |holonomy − K_t| = {gap:.1e}")
+        assert gap < 1e-12                    # the lift K_t is the holonomy of the face
+        # Gauss–Bonnet: 2πχ when closed; the flat disk has no interior curvature at all
+        want = mesh.euler_characteristic if mesh.n_boundary_loops == 0 else 0.0
+        assert abs(K.sum() / (2 * np.pi) - want) < 1e-10
 
 # %% [markdown]
 # ### Face frames and the connection inside a face
@@ -156,6 +160,86 @@ if DEMO:
 # test: tests/test_vertex_connection.py::test_transport_hand_computed_on_a_cone_apex, tests/test_vertex_connection.py::test_edge_transport_is_consistent_between_the_two_faces_of_an_edge, tests/test_vertex_connection.py::test_face_holonomy_equals_lifted_curvature_and_gauss_bonnet, tests/test_vertex_connection.py::test_curvature_sums_to_2pi_chi_on_closed_shared_meshes, tests/test_vertex_operators.py::test_kernels_match_first_principles_quadrature, tests/test_vertex_basis.py::test_continuous_across_every_edge
 # note: component convention: the notes' rho, epsilon, tau and transition angles are the negatives of these (errata E14); the printed left side r_ij,k is the half-edge value tau_ij,k (errata E15); the edge frame runs along the edge (a_i->e = -theta_ij, a_j->e = -theta_ji - pi), so epsilon = 0, and tau = K_t/3 on every half-edge (n K_t/3 for the n-th power)
 # ```
+
+# %% [markdown]
+# The notes draw these angles in their Fig. 13. Our version, on one face:
+# each vertex frame reaches the edge frame and the face frame by a transition
+# angle; inside the face the half-edge angles $\tau$ carry the connection,
+# and their circulation around the face is its curvature $K_t$ (the values
+# printed are those of a face of icosphere(1), where $\tau = K_t/3$).
+#
+# ```fig 13
+# note: the simplicial connection on one face: vertex-to-edge and vertex-to-face transitions, the edge angle (0 here) and the three half-edge angles whose circulation is K_t; refimpl's signs are the notes' negated (errata E14)
+# image: 03_fig13_simplicial_connection.png
+# ```
+
+# %%
+if DEMO:
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import FancyArrowPatch
+
+    from refimpl import plotting
+
+    ico1 = families.icosphere(1)
+    K1 = vertex.face_curvature(ico1)
+    rho1 = vertex.half_edge_transport(ico1)
+    t0_ = 0
+    print(f"face {t0_} of icosphere(1): K_t = {K1[t0_]:.6f}, τ = K_t/3 = {K1[t0_] / 3:.6f} on each half-edge,"
+          f" holonomy of the three edge transports {vertex.wrap_angle(rho1[t0_].sum()):.6f}")
+    assert abs(vertex.wrap_angle(rho1[t0_].sum()) - K1[t0_]) < 1e-12
+
+    def simplicial_connection_figure(name, K_t):
+        P = np.array([[0.0, 0.0], [1.0, 0.0], [0.42, 0.8]])
+        c = P.mean(axis=0)
+        labels = ["$v_i$", "$v_j$", "$v_k$"]
+        fig, axes = plt.subplots(1, 3, figsize=(11.5, 3.9), dpi=100)
+
+        def arrow(ax, a, b, color, rad=0.0, lw=1.6):
+            ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=12, color=color, lw=lw,
+                                         connectionstyle=f"arc3,rad={rad}"))
+
+        for ax in axes:
+            ax.fill(*P.T, color="#f3f3f3", zorder=0)
+            ax.plot(*np.vstack([P, P[:1]]).T, color="0.4", lw=1.2)
+            for p_, lab, off in zip(P, labels, [(-0.09, -0.05), (0.03, -0.05), (0.0, 0.04)]):
+                ax.text(p_[0] + off[0], p_[1] + off[1], lab, fontsize=11)
+            ax.set_aspect("equal")
+            ax.set_xlim(-0.2, 1.2)
+            ax.set_ylim(-0.15, 0.95)
+            ax.axis("off")
+        ax = axes[0]
+        for p_, ang in zip(P, (0.3, 2.2, 4.4)):   # a frame per vertex, in no relation to the face
+            d = 0.16 * np.array([np.cos(ang), np.sin(ang)])
+            arrow(ax, p_, p_ + d, "k")
+            arrow(ax, p_, p_ + np.array([-d[1], d[0]]), "0.55")
+        mij = 0.5 * (P[0] + P[1])
+        arrow(ax, P[0] + [0.05, 0.02], mij + [0, 0.02], "#d95f02", rad=-0.3)
+        ax.text(mij[0] - 0.25, mij[1] + 0.09, r"$\rho_{v_i \to e_{ij}}$", color="#d95f02", fontsize=10)
+        arrow(ax, P[0] + [0.04, 0.04], c, "#7570b3", rad=0.25)
+        ax.text(c[0] - 0.02, c[1] + 0.05, r"$\rho_{v_i \to t_{ijk}}$", color="#7570b3", fontsize=10)
+        ax.set_title("transitions: vertex → edge, vertex → face", fontsize=10)
+        ax = axes[1]
+        arrow(ax, P[0] + [0.1, -0.04], P[1] + [-0.1, -0.04], "#1b9e77")
+        ax.text(0.42, -0.12, r"$\epsilon_{ij}$ (0: the edge frame runs along the edge)", color="#1b9e77",
+                fontsize=9, ha="center")
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            pa, pb = P[a] + 0.18 * (c - P[a]), P[b] + 0.18 * (c - P[b])
+            arrow(ax, pa, pb, "#e7298a", rad=0.15)
+        ax.text(c[0] - 0.07, c[1] - 0.02, r"$\tau_{ij,k}$", color="#e7298a", fontsize=11)
+        ax.set_title("half-edge angles τ inside the face", fontsize=10)
+        ax = axes[2]
+        th = np.linspace(0.2, 2 * np.pi - 0.3, 60)
+        ring = c + 0.16 * np.stack([np.cos(th), np.sin(th)], 1)
+        ax.plot(*ring.T, color="#e7298a", lw=1.6)
+        arrow(ax, ring[-2], ring[-1], "#e7298a")
+        ax.text(c[0], c[1] - 0.3, r"$\tau_{ij,k} + \tau_{jk,i} + \tau_{ki,j} = K_t$" + f"\n= {K_t:.4f} here",
+                ha="center", fontsize=10)
+        ax.set_title("curvature = circulation of the connection", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(plotting.figures_dir() / name)
+        plt.close(fig)
+
+    simplicial_connection_figure("03_fig13_simplicial_connection.png", K1[t0_])
 
 # %%
 s, t = sp.symbols("s t", real=True)  # barycentric φ1 = s, φ2 = t on the reference triangle
@@ -858,6 +942,7 @@ if DEMO:
 #
 # ```fig 14
 # note: icosphere(3), seen from the singular face; (a, c) a saddle (index -1) among three +1 singularities, requested orientation 0 and 0.8 rad; (b, d) a trisector (index -1/2) of a 2-field among five +1/2, orientation 0 and 0.8 rad; positions and indices unchanged, orientation set by a gauge change of the trivial connection (refimpl.vertex.design)
+# image: 03_fig14.png
 # ```
 #
 # ### The notes' own eigen-design (§4.1–4.3)
@@ -960,6 +1045,7 @@ if DEMO:
 #
 # ```fig 15
 # note: design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; surface LIC, measured singularities marked by index, the stroke drawn; singularities come from a trivial connection with generator rows (exact indices); the notes' own eigen formulation (refimpl.vertex.eigen_design) is compared in the table of section 7
+# image: 03_fig15.png
 # ```
 
 # %%
