@@ -74,6 +74,147 @@ def is_zero(m):
 
 
 # %% [markdown]
+# ## Tangent vectors, frames and transport (Eq. 1–2, Fig. 1)
+#
+# Before derivatives, the objects. The notes (§3.1) call two curves through a
+# point $\mathbf{p}$ *tangent* when their images in a chart $\mathbf{x}$ have the same
+# velocity there, Eq. 1: $(\mathbf{x}\circ c_1)'(0) = (\mathbf{x}\circ c_2)'(0)$; a
+# tangent vector is a class of such curves. The definition names a chart,
+# but the relation does not depend on it: a change of chart multiplies both
+# velocities by the same Jacobian. With a frame $(\mathbf{e}_1, \mathbf{e}_2)$ a vector
+# has two components, Eq. 2: $\mathbf{u} = u^1 \mathbf{e}_1 + u^2 \mathbf{e}_2$. Below,
+# sympy checks both on the unit sphere with two different charts (spherical
+# angles and stereographic coordinates): two curves with the same velocity in
+# one chart have the same velocity in the other, and the same 3-D tangent
+# vector, whose components in the coordinate frame of either chart rebuild it.
+#
+# ```eq 1
+# tex: (\mathbf{x} \circ c_1)'(0) = (\mathbf{x} \circ c_2)'(0)
+# cell: next
+# note: tangency of curves, checked symbolically to be independent of the chart (spherical angles versus stereographic coordinates on the unit sphere)
+# ```
+#
+# ```eq 2
+# tex: \mathbf{u} = u^1 \mathbf{e}_1 + u^2 \mathbf{e}_2
+# code: refimpl.face.to_complex, refimpl.face.from_complex
+# cell: next
+# note: components in a frame; refimpl's face and vertex frames write them as one complex number u^1 + i u^2 (chapter 00_conventions section 4)
+# ```
+
+# %%
+if CHECKS:
+    s_, a_, b_, c_, d_ = sp.symbols("s a b c d", real=True)
+    th0, ph0 = sp.Rational(7, 10), sp.Rational(3, 10)          # the point p, in spherical angles
+
+    def sph(th, ph):                                             # chart 1 (inverse): angles -> R^3
+        return sp.Matrix([sp.sin(th) * sp.cos(ph), sp.sin(th) * sp.sin(ph), sp.cos(th)])
+
+    def stereo(X):                                               # chart 2: R^3 -> plane, from the north pole
+        return sp.Matrix([X[0] / (1 - X[2]), X[1] / (1 - X[2])])
+
+    # two curves through p with the same chart-1 velocity (a, b) but different accelerations
+    c1 = sph(th0 + a_ * s_, ph0 + b_ * s_)
+    c2 = sph(th0 + a_ * s_ + c_ * s_**2, ph0 + b_ * s_ + d_ * s_**3)
+    v1 = [sp.diff(stereo(c), s_).subs(s_, 0) for c in (c1, c2)]
+    assert is_zero(sp.simplify(v1[0] - v1[1]))                  # Eq. 1 holds in chart 2 too
+    u3 = [sp.diff(c, s_).subs(s_, 0) for c in (c1, c2)]
+    assert is_zero(sp.simplify(u3[0] - u3[1]))                  # the same vector of R^3
+    e1, e2 = (sp.diff(sph(sp.Symbol("T"), sp.Symbol("P")), q).subs({"T": th0, "P": ph0}) for q in ("T", "P"))
+    assert is_zero(sp.simplify(u3[0] - (a_ * e1 + b_ * e2)))     # Eq. 2: components (a, b) in frame 1
+    print("Eq. 1 is chart-independent and Eq. 2 rebuilds the vector: proved for all a, b, c, d")
+
+# %% [markdown]
+# A *connection* is what compares vectors at different points: it transports
+# a vector along a path $C$ from $\mathbf{p}$ to $\mathbf{q}$ (the notes' Fig. 1). On
+# the unit sphere, Levi-Civita transport keeps the vector tangent while
+# turning it as little as possible, $\dot{\mathbf{v}} = -(\mathbf{v}\cdot\dot{\mathbf{n}})\,\mathbf{n}$.
+# Along a circle of latitude at colatitude $\theta$ the coordinate frame
+# $(\mathbf{e}_\theta, \mathbf{e}_\varphi)$ turns against the transported vector at the
+# rate $\cos\theta$: after a full turn the vector comes back rotated by
+# $2\pi(1 - \cos\theta)$ modulo $2\pi$, the area of the cap (the holonomy is the
+# enclosed curvature, chapter 01_face_connections §2 for meshes). The cell
+# integrates the transport numerically and asserts that rate, then draws it.
+#
+# ```fig 1
+# note: Levi-Civita transport of one vector along a circle of latitude of the unit sphere from p to q, with the coordinate frames at p and q; the angle to the frame changes at rate cos(theta), asserted against the numerical transport
+# image: 00_fig1_transport.png
+# ```
+
+# %%
+if CHECKS:
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from refimpl import plotting
+
+    theta = 1.0
+
+    def on_latitude(ph):
+        return np.array([np.sin(theta) * np.cos(ph), np.sin(theta) * np.sin(ph), np.cos(theta)])
+
+    def frame(ph):
+        e_t = np.array([np.cos(theta) * np.cos(ph), np.cos(theta) * np.sin(ph), -np.sin(theta)])
+        e_p = np.array([-np.sin(ph), np.cos(ph), 0.0])
+        return e_t, e_p
+
+    def transport(v0, ph_end, steps=4000):
+        """RK4 for dv/dφ = −(v · dn/dφ) n along the latitude (n = position on the unit sphere)."""
+        h = ph_end / steps
+        f = lambda ph, v: -(v @ np.array([-np.sin(theta) * np.sin(ph), np.sin(theta) * np.cos(ph), 0.0])) * on_latitude(ph)  # noqa: E731
+        out, v = [v0], v0.copy()
+        for k in range(steps):
+            ph = k * h
+            k1 = f(ph, v)
+            k2 = f(ph + h / 2, v + h / 2 * k1)
+            k3 = f(ph + h / 2, v + h / 2 * k2)
+            k4 = f(ph + h, v + h * k3)
+            v = v + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            out.append(v)
+        return np.array(out)
+
+    e_t0, e_p0 = frame(0.0)
+    V = transport(e_t0, 2 * np.pi)
+    phs = np.linspace(0, 2 * np.pi, len(V))
+    ang = np.unwrap([np.arctan2(v @ frame(ph)[1], v @ frame(ph)[0]) for v, ph in zip(V, phs)])
+    # the angle to (e_θ, e_φ) decreases at the rate cos θ; the loop's holonomy is the cap's area
+    assert np.abs(ang - (-np.cos(theta) * phs)).max() < 1e-8
+    hol = (ang[-1] + 2 * np.pi) % (2 * np.pi)
+    assert abs(hol - 2 * np.pi * (1 - np.cos(theta)) % (2 * np.pi)) < 1e-8
+    print(f"holonomy around the latitude θ = {theta}: {hol:.10f} = 2π(1 − cos θ) mod 2π")
+
+    fig = plt.figure(figsize=(6.4, 5.2), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, 40), np.linspace(0, np.pi, 20))
+    ax.plot_wireframe(np.sin(vv) * np.cos(uu), np.sin(vv) * np.sin(uu), np.cos(vv), color="0.85", linewidth=0.4)
+    end = int(0.3 * (len(V) - 1))                 # q: 0.6π along the latitude
+    path = np.array([on_latitude(ph) for ph in phs[:end + 1]])
+    ax.plot(*path.T, color="k", linewidth=2)
+    for k in np.linspace(0, end, 7).astype(int):
+        x0 = on_latitude(phs[k])
+        ax.quiver(*x0, *(0.35 * V[k]), color="crimson", linewidth=1.8, arrow_length_ratio=0.25)
+    for k, lab in ((0, "p"), (end, "q")):
+        x0 = on_latitude(phs[k])
+        for e_, col in zip(frame(phs[k]), ("#1f78b4", "#33a02c")):
+            ax.quiver(*x0, *(0.25 * e_), color=col, linewidth=1.2, arrow_length_ratio=0.3)
+        ax.text(*(1.12 * x0), lab, fontsize=13)
+    ax.text(*(1.1 * on_latitude(phs[end // 2])), "C", fontsize=13)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=32, azim=54)       # facing the middle of the path
+    ax.set_xlim(-0.75, 0.75)
+    ax.set_ylim(-0.75, 0.75)
+    ax.set_zlim(-0.75, 0.75)
+    ax.set_axis_off()
+    from matplotlib.lines import Line2D
+
+    ax.legend(handles=[Line2D([], [], color="crimson", lw=2, label="transported vector"),
+                       Line2D([], [], color="#1f78b4", lw=2, label="frame $e_\\theta$"),
+                       Line2D([], [], color="#33a02c", lw=2, label="frame $e_\\varphi$")],
+              loc="lower left", fontsize=9, frameon=False)
+    fig.tight_layout()
+    fig.savefig(plotting.figures_dir() / "00_fig1_transport.png")
+    plt.close(fig)
+
+# %% [markdown]
 # ## Eq. 4 as printed, and as it has to read
 #
 # Eq. 4 claims `∇u = ½[I div u + J curl u + F div(Fu) + JF curl(Fu)]`. We
