@@ -329,7 +329,92 @@ if DEMO:
 #
 # A face field is discontinuous, so divergence and curl are measured as
 # *integrated* fluxes and circulations over small cells (Fig. 2 of the notes).
+# The cell below draws the two cells on a flat patch with a face field, and
+# checks the two stencils by hand against refimpl's operators: the edge
+# divergence is the jump of the normal component across $e_{ij}$, the vertex
+# divergence half the outward flux through the edges opposite $v_i$ in its
+# one-ring.
 #
+# ```fig 2
+# note: a face field on a flat patch; left the edge cell of e_ij (flux across it, circulation along it: Eq. 8), right the one-ring of v_i with the outward normals of the opposite edges (Eq. 9); both stencils asserted against face.divergence_edge and face.divergence_vertex
+# image: 01_fig2_flux_circulation.png
+# ```
+
+# %%
+if DEMO:
+    import matplotlib.pyplot as plt
+
+    from refimpl import plotting
+
+    def flux_figure(m, u, e, v, name):
+        """Fig. 2: the edge cell of e (Eq. 8) and the one-ring of v (Eq. 9), with the face field u."""
+        cen = m.V[m.F].mean(axis=1)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), dpi=100)
+        for ax, faces_, title in ((axes[0], m.edge_faces[e], "edge cell of $e_{ij}$: Eq. 8"),
+                                  (axes[1], np.flatnonzero((m.F == v).any(axis=1)), "one-ring of $v_i$: Eq. 9")):
+            ax.triplot(m.V[:, 0], m.V[:, 1], m.F, color="0.85", linewidth=0.6)
+            ax.tripcolor(m.V[:, 0], m.V[:, 1], m.F[faces_], np.ones(len(faces_)), cmap="Greys", vmin=0, vmax=6)
+            ax.quiver(cen[faces_, 0], cen[faces_, 1], u[faces_, 0], u[faces_, 1], color="crimson",
+                      angles="xy", scale_units="xy", scale=np.abs(u).max() / (0.4 * m.mean_edge_length))
+            ax.set_aspect("equal")
+            ax.axis("off")
+            ax.set_title(title, fontsize=11)
+        i, j = m.edges[e]
+        t = m.V[j] - m.V[i]
+        mid = 0.5 * (m.V[i] + m.V[j])
+        nt = np.array([-t[1], t[0], 0.0])
+        axes[0].plot(*m.V[[i, j]][:, :2].T, color="royalblue", linewidth=3)
+        axes[0].annotate("", mid[:2] + 0.45 * nt[:2], mid[:2] - 0.45 * nt[:2],
+                         arrowprops=dict(arrowstyle="-|>", color="#1b7837", lw=2))
+        axes[0].annotate("", mid[:2] + 0.3 * t[:2], mid[:2] - 0.3 * t[:2],
+                         arrowprops=dict(arrowstyle="-|>", color="#762a83", lw=2))
+        axes[0].text(*(mid[:2] + 0.5 * nt[:2]), "flux: n × e", color="#1b7837", fontsize=10, ha="right")
+        axes[0].text(*(mid[:2] + 0.32 * t[:2] - 0.12 * nt[:2]), "circulation: e", color="#762a83", fontsize=10)
+        ring = np.flatnonzero((m.F == v).any(axis=1))
+        for f in ring:
+            k = int(np.flatnonzero(m.F[f] == v)[0])
+            a, b = m.F[f, (k + 1) % 3], m.F[f, (k + 2) % 3]      # the edge opposite v, walked by the face
+            ej = m.V[b] - m.V[a]
+            out = -np.array([-ej[1], ej[0], 0.0])                 # outward: minus n × e_jk
+            mj = 0.5 * (m.V[a] + m.V[b])
+            axes[1].plot(*m.V[[a, b]][:, :2].T, color="royalblue", linewidth=2)
+            axes[1].annotate("", mj[:2] + 0.35 * out[:2], mj[:2], arrowprops=dict(arrowstyle="-|>", color="#1b7837", lw=1.6))
+        axes[1].plot(*m.V[v, :2], "ko", markersize=5)
+        for ax, c0, r in ((axes[0], mid, 1.3), (axes[1], m.V[v], 2.0)):
+            ax.set_xlim(c0[0] - r * m.mean_edge_length, c0[0] + r * m.mean_edge_length)
+            ax.set_ylim(c0[1] - 0.9 * r * m.mean_edge_length, c0[1] + 0.9 * r * m.mean_edge_length)
+        fig.tight_layout()
+        fig.subplots_adjust(top=0.9)
+        fig.savefig(plotting.figures_dir() / name)
+        plt.close(fig)
+
+    patch = families.flat_disk(3)
+    cc = patch.V[patch.F].mean(axis=1)
+    u_p = np.stack([0.8 + cc[:, 0], 0.3 - 0.6 * cc[:, 1] + cc[:, 0], 0 * cc[:, 0]], 1)
+    interior = ~patch.is_boundary_vertex
+    v_p = int(np.flatnonzero(interior)[np.argmin(np.linalg.norm(patch.V[interior], axis=1))])
+    e_p = int(np.flatnonzero((patch.edges == v_p).any(axis=1))[0])
+    i_p, j_p = patch.edges[e_p]
+    # Eq. 8 by hand: the face that walks i -> j minus the other one, normal components
+    walks = [f for f in patch.edge_faces[e_p] if any(patch.F[f, k] == i_p and patch.F[f, (k + 1) % 3] == j_p
+                                                     for k in range(3))]
+    f_l, f_r = walks[0], next(f for f in patch.edge_faces[e_p] if f != walks[0])
+    t_p = patch.V[j_p] - patch.V[i_p]
+    n_t = np.cross([0, 0, 1.0], t_p)
+    div_e_hand = u_p[f_l] @ n_t - u_p[f_r] @ n_t
+    # Eq. 9 (with its ½, errata E1b) by hand: half the outward flux through the opposite edges
+    ring = np.flatnonzero((patch.F == v_p).any(axis=1))
+    opp = [patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 2) % 3]]
+           - patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 1) % 3]] for f in ring]
+    div_v_hand = -0.5 * sum(u_p[f] @ np.cross([0, 0, 1.0], ejk) for f, ejk in zip(ring, opp))
+    div_e = (face.divergence_edge(patch) @ u_p.ravel())[e_p]
+    div_v = (face.divergence_vertex(patch) @ u_p.ravel())[v_p]
+    print(f"edge {e_p}: Eq. 8 by hand {div_e_hand:+.12f}, refimpl {div_e:+.12f}\n"
+          f"vertex {v_p}: Eq. 9 by hand {div_v_hand:+.12f}, refimpl {div_v:+.12f}")
+    assert abs(div_e - div_e_hand) < 1e-12 and abs(div_v - div_v_hand) < 1e-12
+    flux_figure(patch, u_p, e_p, v_p, "01_fig2_flux_circulation.png")
+
+# %% [markdown]
 # *Per edge (Eq. 8).* For the edge `e_ij` with its two faces `t_ijk` (the one
 # that walks `i → j`) and `t_jil`, the divergence is the jump of the normal
 # component `⟨u, n × e_ij⟩` across the edge and the curl the jump of the
