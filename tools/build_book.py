@@ -32,7 +32,9 @@ Steps (each prints its time):
    of ``tools/check_book.py`` compares against it) and the timings.
 
 The build folder (default ``book/build/``, git-ignored) is wiped first: the book sources are
-build output and are never committed.
+build output and are never committed. With ``--cache DIR`` (or ``$REFIMPL_BOOK_CACHE``) executed
+chapters and the verification report are stored in DIR and reused while their inputs (the
+chapter's text, the sources of ``refimpl/`` and ``verification/``, the interpreter) are unchanged.
 """
 
 from __future__ import annotations
@@ -1080,8 +1082,58 @@ def log(msg: str) -> None:
     print(msg, flush=True)
 
 
+def source_digest(*extra: str) -> str:
+    """Hash of everything an executed chapter or the verification run can depend on here.
+
+    The Python sources of ``refimpl/`` and ``verification/``, ``pyproject.toml``, the
+    interpreter version and ``extra`` (a chapter's text, the verification arguments). Meshes
+    come from the read-only shared corpus and are not hashed.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for d in ("refimpl", "verification"):
+        for f in sorted((ROOT / d).rglob("*.py")):
+            h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update((ROOT / "pyproject.toml").read_bytes() if (ROOT / "pyproject.toml").is_file() else b"")
+    h.update(sys.version.encode())
+    for x in extra:
+        h.update(b"\0" + x.encode("utf-8"))
+    return h.hexdigest()[:32]
+
+
+class Cache:
+    """Results of chapter runs and of the verification run, keyed by :func:`source_digest`.
+
+    Opt-in (``--cache DIR`` or ``$REFIMPL_BOOK_CACHE``): a rebuild after an edit of one chapter's
+    prose re-executes that chapter only, and reuses the verification report while ``refimpl/``
+    and ``verification/`` are unchanged. Only successful results are stored.
+    """
+
+    def __init__(self, root: Path | None):
+        self.root = Path(root).resolve() if root else None
+
+    def chapter_get(self, ch: Chapter) -> dict | None:
+        if self.root is None:
+            return None
+        path = self.root / "chapters" / f"{ch.name}-{source_digest(ch.text)}.json"
+        return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+
+    def chapter_put(self, ch: Chapter, result: dict) -> None:
+        if self.root is None or not result.get("ok"):
+            return
+        d = self.root / "chapters"
+        d.mkdir(parents=True, exist_ok=True)
+        for old in d.glob(f"{ch.name}-*.json"):
+            old.unlink()
+        (d / f"{ch.name}-{source_digest(ch.text)}.json").write_text(json.dumps(result), encoding="utf-8")
+
+    def verification_dir(self, args: list[str]) -> Path | None:
+        return None if self.root is None else self.root / "verification" / source_digest(*args)
+
+
 def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, verify_args: list[str],
-          timeout: int) -> dict:
+          timeout: int, cache: Cache | None = None) -> dict:
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     out, build_dir = out.resolve(), build_dir.resolve()
@@ -1129,8 +1181,18 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
              "--report", str(vdir), "--json", str(vdir / "selftest.json")]
     vdir.mkdir(parents=True, exist_ok=True)
     t_v = time.perf_counter()
-    vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
-                             env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cache = cache or Cache(None)
+    vcached = cache.verification_dir(verify_args)
+    if vcached is not None and (vcached / "verification.json").is_file():
+        shutil.rmtree(vdir)
+        shutil.copytree(vcached, vdir)
+        code = int((vcached / "exit-status").read_text().strip()) if (vcached / "exit-status").is_file() else 0
+        vproc = subprocess.Popen([sys.executable, "-c", f"raise SystemExit({code})"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)
+        log("  verification: reusing the cached report (refimpl/ and verification/ unchanged)")
+    else:
+        vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
+                                 env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     test_nodes = sorted({n for m in all_markers for n in m.items("test")})
     tproc = None
     junit = build_dir / "tests.xml"
@@ -1140,11 +1202,19 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     jupyter_dir = write_kernelspec(build_dir)
     results: dict[str, dict] = {}
+    to_run = []
+    for c in chapters:
+        hit = cache.chapter_get(c)
+        if hit is not None:
+            results[c.name] = hit
+            log(f"  cached   {c.rel:34s} (chapter, refimpl/ and verification/ unchanged)")
+        else:
+            to_run.append(c)
     with cf.ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         # Longest source first: with few workers, the long chapters should not start last.
         futs = {pool.submit(execute_chapter, str(c.path), c.text, str(build_dir / "work" / c.name),
                             str(jupyter_dir), timeout): c
-                for c in sorted(chapters, key=lambda c: -len(c.text))}
+                for c in sorted(to_run, key=lambda c: -len(c.text))}
         for fut in cf.as_completed(futs):
             c = futs[fut]
             try:
@@ -1153,6 +1223,7 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                 results[c.name] = {"ok": False, "seconds": 0.0, "cell": None, "cell_source": "",
                                    "ename": type(exc).__name__, "evalue": str(exc), "traceback": ""}
             r = results[c.name]
+            cache.chapter_put(c, r)
             log(f"  executed {c.rel:34s} {r['seconds']:6.1f} s  {'ok' if r['ok'] else 'FAILED'}")
     if any(not r["ok"] for r in results.values()):
         for proc in (vproc, tproc):  # the build stops: do not wait for the report or the tests
@@ -1184,6 +1255,10 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     if not (vdir / "verification.json").is_file():
         raise BuildError(f"the verification run (exit {vproc.returncode}) wrote no JSON:\n{vout[-3000:]}")
     vjson = json.loads((vdir / "verification.json").read_text(encoding="utf-8"))
+    vstore = cache.verification_dir(verify_args)
+    if vstore is not None and not (vstore / "verification.json").is_file():
+        shutil.copytree(vdir, vstore, dirs_exist_ok=True)
+        (vstore / "exit-status").write_text(f"{vproc.returncode}\n")
     live = Live(vjson["results"], registry, parse_junit(junit), vproc.returncode == 0)
     if not live.verification_ok:
         log("  WARNING: the verification suite reported failures; the report page shows them")
@@ -1262,9 +1337,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--verify-arg", action="append", default=[],
                     help="extra argument for python -m verification --quick (repeatable), e.g. --verify-arg=--check=face.*")
     ap.add_argument("--check", action="store_true", help="then load every page in headless Chromium (tools/check_book.py)")
+    ap.add_argument("--cache", type=Path, default=os.environ.get("REFIMPL_BOOK_CACHE") or None,
+                    help="reuse executed chapters and the verification report from DIR while their inputs "
+                         "are unchanged (default: $REFIMPL_BOOK_CACHE; none)")
     args = ap.parse_args(argv)
     try:
-        build(args.out, args.build_dir, args.chapter or discover_chapters(), args.jobs, args.verify_arg, args.timeout)
+        build(args.out, args.build_dir, args.chapter or discover_chapters(), args.jobs, args.verify_arg, args.timeout,
+              Cache(args.cache))
     except BuildError as exc:
         print(f"book build error: {exc}", file=sys.stderr)
         return 1
