@@ -48,15 +48,15 @@ if DEMO:
 # %% [markdown]
 # ## 1. Arrays
 #
-# * `V` is an `(nV, 3)` `float64` array of positions; `F` is an `(nF, 3)`
+# * $V$ is an `(nV, 3)` `float64` array of positions; $F$ is an `(nF, 3)`
 #   `int64` array of vertex indices. Nothing else is accepted: `TriMesh` copies
 #   and converts its input once, then hands out read-only views.
-# * The corners of face `f` are listed **counter-clockwise seen from outside**,
+# * The corners of face $f$ are listed **counter-clockwise seen from outside**,
 #   so the right-hand rule on `(V[F[f,1]] - V[F[f,0]]) x (V[F[f,2]] - V[F[f,0]])`
 #   gives the outward normal, and that cross product has length twice the area.
 # * Per-element data is always stacked along the first axis: a per-face
 #   scalar is `(nF,)`, a per-face world vector is `(nF, 3)`, a per-corner
-#   quantity is `(nF, 3)` with column `k` belonging to corner `k`, a per-face
+#   quantity is `(nF, 3)` with column $k$ belonging to corner $k$, a per-face
 #   3x3 element matrix is `(nF, 3, 3)`. Tangent vector fields are `(nF, 3)`
 #   (face-based) or `(nV, 3)` (vertex-based) world vectors. We never
 #   interleave components into a flat `(2 nF,)` vector inside refimpl; a
@@ -73,13 +73,13 @@ if DEMO:
 # order is the edge's **canonical orientation**: it is what a 1-form value on
 # that edge refers to, and `d0[e, j] = +1`, `d0[e, i] = -1`.
 #
-# *Local edges.* Inside face `f = (v0, v1, v2)` the local edge `k` is the one
+# *Local edges.* Inside face $f = (v0, v1, v2)$ the local edge $k$ is the one
 # **opposite corner k**; it runs from corner `k+1` to corner `k+2` (indices
 # mod 3), i.e. local edge 0 is `v1 -> v2`, 1 is `v2 -> v0`, 2 is `v0 -> v1`.
 # Quantities indexed by corner and by local edge therefore share the column
-# index `k`: the angle at corner `k`, its cotangent, and the edge it weighs.
+# index $k$: the angle at corner $k$, its cotangent, and the edge it weighs.
 #
-# *Signs.* `face_edges[f, k]` is the global index of local edge `k`, and
+# *Signs.* `face_edges[f, k]` is the global index of local edge $k$, and
 # `face_edge_signs[f, k]` is `+1` when the face walks that edge in its
 # canonical direction (`F[f,k+1] < F[f,k+2]`) and `-1` otherwise. This is the
 # face-edge incidence matrix `d1` of DEC (Part II): `d1[f, face_edges[f,k]] =
@@ -116,15 +116,15 @@ if DEMO:
 # %% [markdown]
 # ## 3. The sign of the Laplacian
 #
-# refimpl's Laplacians are **positive semi-definite**: `L` is the stiffness
+# refimpl's Laplacians are **positive semi-definite**: $L$ is the stiffness
 # matrix `L_ij = ∫ ∇φ_i · ∇φ_j dA` of the hat functions, which is what the
 # notes' Eq. 11 writes (weights `+½(cot α + cot β)` on `f_i − f_j`, so the
 # diagonal is positive). The Dirichlet energy is `½ fᵀ L f ≥ 0` and the
-# spectrum of the generalized problem `L f = λ M f` is `0 = λ_0 ≤ λ_1 ≤ …`,
+# spectrum of the generalized problem $L f = \lambda  M f$ is `0 = λ_0 ≤ λ_1 ≤ …`,
 # matching the eigenvalues `l(l+1)` of `−Δ` on the unit sphere.
 #
 # libigl's `igl.cotmatrix` returns the negative semi-definite matrix (it
-# approximates `Δ`, not `−Δ`). The mapping is simply
+# approximates $\Delta$, not `−Δ`). The mapping is simply
 #
 # `L_refimpl = −igl.cotmatrix(V, F)`,
 #
@@ -145,7 +145,7 @@ if DEMO:
 # %% [markdown]
 # ## 4. Frames and complex numbers
 #
-# A tangent vector of face `f` is stored as a world 3-vector in the plane of
+# A tangent vector of face $f$ is stored as a world 3-vector in the plane of
 # the face. When a computation wants two coordinates, it uses the **face
 # frame** `(e1, e2)` with `e1` the unit vector along local edge 2 (from
 # corner 0 to corner 1) and `e2 = n × e1`, `n` the unit outward normal. This is
@@ -153,8 +153,8 @@ if DEMO:
 # right-handed with respect to the outward normal, so the quarter turn
 # `J u = n × u` (Part I §2) sends `e1` to `e2`.
 #
-# The complex encoding identifies `u = a e1 + b e2` with `z = a + i b`. Then
-# `J u = n × u = a e2 − b e1` corresponds to `i z = −b + i a`: **multiplication
+# The complex encoding identifies $u = a e1 + b e2$ with $z = a + i b$. Then
+# `J u = n × u = a e2 − b e1` corresponds to $i z = -b + i a$: **multiplication
 # by i is the quarter turn counter-clockwise seen from outside**, and a
 # rotation by θ is multiplication by `exp(iθ)` (Part I §1).
 #
@@ -180,13 +180,13 @@ if DEMO:
 # Take a triangle with corners `p0, p1, p2` (symbols, in R³) and parametrize
 # it affinely over the reference triangle `{s ≥ 0, t ≥ 0, s + t ≤ 1}`:
 #
-# `x(s, t) = p0 + s a + t b`,  `a = p1 − p0`, `b = p2 − p0`.
+# $x(s, t) = p0 + s a + t b$,  $a = p1 - p0$, $b = p2 - p0$.
 #
-# The hat functions are `φ0 = 1 − s − t`, `φ1 = s`, `φ2 = t`. Everything
+# The hat functions are $\varphi 0 = 1 - s - t$, $\varphi 1 = s$, $\varphi 2 = t$. Everything
 # intrinsic about the triangle is in the first fundamental form
 # `G = [[a·a, a·b], [a·b, b·b]]`: the area element is `√det G ds dt`, and the
-# surface gradient of a function with parameter gradient `g` is the tangent
-# vector `[a b] G⁻¹ g`, so `∇φ_i · ∇φ_j = g_iᵀ G⁻¹ g_j`. We first derive the
+# surface gradient of a function with parameter gradient $g$ is the tangent
+# vector `[a b] G⁻¹ g`, so $\nabla \varphi _i \cdot  \nabla \varphi _j = g_i^\top  G^{-1} g_j$. We first derive the
 # element integrals in the three symbols `g00, g01, g11` (cheap for sympy),
 # then tie them to coordinates.
 
@@ -218,11 +218,11 @@ M_int
 
 # %% [markdown]
 # The mass matrix is `|t|/12 · [[2,1,1],[1,2,1],[1,1,2]]`: each row sums to
-# `|t|/3`, so lumping it by rows gives the barycentric mass.
+# $|t|/3$, so lumping it by rows gives the barycentric mass.
 #
 # For the stiffness, write the edge opposite corner k as the vector `e_k`
-# running from corner k+1 to corner k+2: `e0 = p2 − p1 = b − a`,
-# `e1 = p0 − p2 = −b`, `e2 = p1 − p0 = a`. In the (a, b) basis their dot
+# running from corner k+1 to corner k+2: $e0 = p2 - p1 = b - a$,
+# $e1 = p0 - p2 = -b$, $e2 = p1 - p0 = a$. In the (a, b) basis their dot
 # products are `uᵀ G v` for coefficient vectors `u, v`. The angle θ_k at
 # corner k is spanned by `p_{k+1} − p_k = e_{k+2}` and `p_{k+2} − p_k =
 # −e_{k+1}`, hence `cot θ_k = −(e_{k+1} · e_{k+2}) / |a × b|`.
@@ -255,7 +255,7 @@ K_int
 # `(i, j)` gives `L_ij = −½(cot α_ij + cot β_ij)` and `L_ii = Σ_j ½(cot α_ij +
 # cot β_ij)`: this is Eq. 11 of Part I §3 read as a matrix acting on `f`,
 # `(L f)_i = Σ_j ½(cot α + cot β)(f_i − f_j)`, with the positive sign chosen
-# in §3 above. The Dirichlet energy of `f` is `½ fᵀ L f`.
+# in §3 above. The Dirichlet energy of $f$ is `½ fᵀ L f`.
 #
 # ```eq 11
 # tex: (L f)_i = \sum_{j} \tfrac12 \left(\cot\alpha_{ij} + \cot\beta_{ij}\right) (f_i - f_j), \quad L_{ij} = \int_M \nabla\phi_i \cdot \nabla\phi_j \, dA
@@ -269,7 +269,7 @@ K_int
 #
 # The diagonal mass of DEC (the Hodge star on 0-forms, Part II) gives vertex k
 # the signed area of the quadrilateral `p_k, m_{k,k+1}, o, m_{k,k+2}`, with
-# `m` edge midpoints and `o` the circumcenter. In parameter coordinates the
+# `m` edge midpoints and $o$ the circumcenter. In parameter coordinates the
 # circumcenter solves `G (s, t)ᵀ = ½ (g00, g11)ᵀ` (equal distance to the three
 # corners), and signed areas scale by `√det G` from the parameter plane.
 
@@ -302,7 +302,7 @@ sp.Matrix(vor_int)
 # It turns negative when the angle opposite one of these edges is obtuse and
 # the circumcenter leaves the triangle. Meyer et al. (2003) therefore use a
 # *mixed* area: circumcentric on non-obtuse triangles, and on a triangle
-# obtuse at corner k, `|t|/2` to corner k and `|t|/4` to each other corner.
+# obtuse at corner k, $|t|/2$ to corner k and $|t|/4$ to each other corner.
 # libigl's `MASSMATRIX_TYPE_VORONOI` is this mixed area (see
 # `include/igl/massmatrix_intrinsic.cpp`: it tests `cos θ_k < 0` and switches),
 # so refimpl offers both `mass_matrix(mesh, "voronoi")` (pure circumcentric,
@@ -313,7 +313,7 @@ sp.Matrix(vor_int)
 # `(p_{k+1} − p_k)·(p_{k+2} − p_k)`; an exact right angle is not obtuse (as in
 # libigl). The choice does not matter there: with a right angle at corner k
 # the circumcenter is the midpoint of the hypotenuse, and the circumcentric
-# cells are exactly `|t|/2` for k and `|t|/4` for the other two corners, so
+# cells are exactly $|t|/2$ for k and $|t|/4$ for the other two corners, so
 # the mixed area is continuous across the obtuse threshold (the cell below
 # checks this).
 
@@ -342,7 +342,7 @@ assert all(sp.simplify(v - area / 3) == 0 for v in lumped_int)
 #
 # ## 6. From parameters to coordinates
 #
-# With corner positions as symbols, `G` is a matrix of dot products, and two
+# With corner positions as symbols, $G$ is a matrix of dot products, and two
 # polynomial identities carry the results over to R³: Lagrange's identity
 # `det G = |a × b|²`, and `[a b] adj(G) g_i = (a × b) × e_i`, which makes the
 # hat gradient `∇φ_i = (a × b) × e_i / |a × b|² = n × e_i / (2|t|)` — the
@@ -373,10 +373,10 @@ for i in range(3):
 # compute. We print them in the algebraically equal form that floating point
 # prefers: areas from the cross product (not from `det G`, whose two terms
 # cancel on thin triangles), stiffness from dot products of edge vectors.
-# `DERIVED` keeps the integrals themselves (through `G`), so
+# `DERIVED` keeps the integrals themselves (through $G$), so
 # `tests/test_codegen.py` can evaluate both at random triangles and compare.
 #
-# Kernel input, for all of them: `P`, shape `(nT, 3, 3)`, the corner positions
+# Kernel input, for all of them: $P$, shape `(nT, 3, 3)`, the corner positions
 # `P[t, k] = V[F[t, k]]` (length units).
 
 # %%
@@ -468,7 +468,7 @@ KERNELS = [
 
 # %% [markdown]
 # The stiffness is intrinsic: it depends on the triangle only through its
-# metric. With squared edge lengths `ℓ_k = e_k · e_k` and `e0 + e1 + e2 = 0`,
+# metric. With squared edge lengths `ℓ_k = e_k · e_k` and $e0 + e1 + e2 = 0$,
 # every dot product is a combination of them, `e_i · e_j = (ℓ_k − ℓ_i − ℓ_j)/2`
 # for `{i, j, k} = {0, 1, 2}`, so `K_ij = e_i · e_j / (4|t|)` needs nothing but
 # the three `ℓ_k` and the area. This is the form `refimpl.scalar` assembles
@@ -516,7 +516,7 @@ KERNELS.append(
 # The dual-area kernels are metric too. The dot product of the two edges that
 # leave corner k is `d_k = (p_{k+1} − p_k)·(p_{k+2} − p_k) = −e_{k+1}·e_{k+2}
 # = (ℓ_{k+1} + ℓ_{k+2} − ℓ_k)/2` (the law of cosines), its cotangent is
-# `d_k / (2|t|)`, so the circumcentric cell of corner k becomes
+# $d_k / (2|t|)$, so the circumcentric cell of corner k becomes
 # `(ℓ_{k+1} d_{k+1} + ℓ_{k+2} d_{k+2}) / (16|t|)`, and the obtuse test of the
 # mixed rule is the sign of `d_k`. Feeding `mixed_rule` these pieces gives the
 # mixed area of Meyer et al. (2003) from the cached squared lengths and areas,
@@ -627,7 +627,7 @@ if DEMO:
 # can be handed over as connectivity plus one length per canonical edge,
 # `TriMesh.from_lengths(F, lengths)`, with no vertex positions at all. Such an
 # intrinsic mesh refuses (with `IntrinsicMeshError`) anything that needs an
-# embedding: `V`, normals, world-space frames.
+# embedding: $V$, normals, world-space frames.
 #
 # The flat torus, the quotient of the plane by a lattice, needs exactly this:
 # it is flat everywhere, so every angle defect is zero, but no simple

@@ -23,8 +23,8 @@
 #
 # Our reading of the symbols, fixed once:
 #
-# * `u = (u1, u2)`, and `∇u` is the matrix `G` with `G[r, c] = ∂u_r/∂x_c`, so
-#   that the directional derivative is `∇_w u = G w`;
+# * $u = (u1, u2)$, and $\nabla u$ is the matrix $G$ with `G[r, c] = ∂u_r/∂x_c`, so
+#   that the directional derivative is $\nabla _w u = G w$;
 # * `div u = ∂x u1 + ∂y u2` and `curl u = ∂x u2 − ∂y u1` (counter-clockwise
 #   positive: the rotation field `(−y, x)` has curl `+2`);
 # * `J = [[0, −1], [1, 0]]` (quarter turn), `F = [[1, 0], [0, −1]]` (reflection).
@@ -219,7 +219,7 @@ if CHECKS:
 #
 # Eq. 4 claims `∇u = ½[I div u + J curl u + F div(Fu) + JF curl(Fu)]`. We
 # evaluate the right-hand side for a general cubic field and compare it with
-# `G`, and also with `Gᵀ` and with the clockwise curl, in case the notes meant
+# $G$, and also with `Gᵀ` and with the clockwise curl, in case the notes meant
 # one of those readings.
 
 # %%
@@ -244,8 +244,8 @@ if CHECKS:
 
 # %% [markdown]
 # As printed, Eq. 4 is false under the reading above: the last term has the
-# wrong sign. It holds with `F J` (`= −J F`) in place of `J F`, or — leaving the
-# formula alone — only if `∇u` means the transposed Jacobian *and* curl is
+# wrong sign. It holds with `F J` ($= -J F$) in place of `J F`, or — leaving the
+# formula alone — only if $\nabla u$ means the transposed Jacobian *and* curl is
 # taken clockwise. We keep the natural conventions and use
 #
 # `∇u = ½[I div u + J curl u + F div(Fu) + F J curl(Fu)]`  (erratum E2).
@@ -277,7 +277,7 @@ if CHECKS:
 # ## The complex picture
 #
 # Encode vectors as `a + i b` and the matrices `αI + βJ` as `α + iβ`. With
-# `z = x + i y`, `u = u1 + i u2` and the Wirtinger derivatives
+# $z = x + i y$, $u = u1 + i u2$ and the Wirtinger derivatives
 # `∂_z = ½(∂x − i ∂y)`, `∂_z̄ = ½(∂x + i ∂y)`:
 #
 # * `∂_z u = ½(div u + i curl u)` is the complex number of the matrix `∂u`;
@@ -303,7 +303,7 @@ if CHECKS:
 # ## Eq. 5: the energy constants
 #
 # Pointwise, with the Frobenius norm `|A|² = Σ A_rc²` (the norm for which
-# `|∇u|²` is the usual sum of squared partials), the four matrices `I, J, F,
+# $|\nabla u|^2$ is the usual sum of squared partials), the four matrices `I, J, F,
 # FJ` are orthogonal with squared norm 2 each, so
 #
 # `|∇u|² = ½(div² u + curl² u) + ½(div²(Fu) + curl²(Fu))`
@@ -351,7 +351,7 @@ if CHECKS:
 # %% [markdown]
 # ## Eq. 6 in the plane
 #
-# With `K = 0`, Eq. 6 says `E_A − E_H` is a boundary term. Indeed
+# With $K = 0$, Eq. 6 says `E_A − E_H` is a boundary term. Indeed
 # `E_A − E_H = ½∫[(div² + curl²)(u) − (div² + curl²)(Fu)] = 2∫ det ∇u`, and the
 # Jacobian determinant is a divergence, `det ∇u = ∂x(u1 ∂y u2) − ∂y(u1 ∂x u2)`.
 # Green's theorem turns it into `2∮ u1 du2 = ∮ (u1 du2 − u2 du1)`, i.e.
@@ -363,7 +363,7 @@ if CHECKS:
 # `dA`; it is a line integral of `u` crossed with its derivative *along the
 # boundary* (erratum E4; constant 1 and sign confirmed). We check it on the
 # unit square, side by side, and then for a compactly supported field (a
-# polynomial times the bump `(1−x²)²(1−y²)²` on `[−1, 1]²`), where the boundary
+# polynomial times the bump $(1-x^2)^2(1-y^2)^2$ on `[−1, 1]²`), where the boundary
 # term vanishes and the two energies agree.
 #
 # ```eq 6

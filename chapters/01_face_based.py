@@ -20,8 +20,8 @@
 #    number) and the area-weighted inner product of Eq. 7;
 # 2. two scalar spaces whose gradients are face fields: vertex hats (conforming,
 #    one value per vertex) and Crouzeix–Raviart functions (non-conforming, one
-#    value per edge midpoint), with the quarter turn `J` and the averaging
-#    operator `A` between them;
+#    value per edge midpoint), with the quarter turn $J$ and the averaging
+#    operator $A$ between them;
 # 3. divergence and curl per edge (Eq. 8) and per vertex (Eq. 9), the two
 #    Laplacians (Eq. 10, 11) and the relations of Eq. 12;
 # 4. the Hodge–Helmholtz decomposition with *mixed* elements (Eq. 13, 14), the
@@ -66,14 +66,14 @@ if DEMO:
 # planes of their faces. Two coordinates are enough to describe such a vector
 # once a frame is fixed; we use the frame of chapter 00 (`e1` along the edge
 # from corner 0 to corner 1, `e2 = n × e1`), and the complex number
-# `z = ⟨u, e1⟩ + i ⟨u, e2⟩`. Multiplying by `exp(iθ)` turns the vector by `θ`
+# `z = ⟨u, e1⟩ + i ⟨u, e2⟩`. Multiplying by `exp(iθ)` turns the vector by $\theta$
 # counter-clockwise seen from outside (the display after "Vectors as complex
-# numbers" in §1), and the quarter turn `J u = n × u` is multiplication by `i`.
+# numbers" in §1), and the quarter turn `J u = n × u` is multiplication by $i$.
 #
 # Fields are compared with the inner product of Eq. 7: the face-wise dot
 # product weighted by the face area, `⟨⟨u, v⟩⟩ = Σ_t |t| ⟨u_t, v_t⟩`. As a
 # matrix on the flattened `(3 nF,)` layout (row `3 f + c` holds component `c`
-# of face `f`) it is `M_F = diag(|t|, |t|, |t|, …)`: `face.face_mass(mesh)`.
+# of face $f$) it is `M_F = diag(|t|, |t|, |t|, …)`: `face.face_mass(mesh)`.
 #
 # ```eq 7
 # tex: \langle\langle \mathbf{u}, \mathbf{v} \rangle\rangle = \sum_t \langle \mathbf{u}_t, \mathbf{v}_t \rangle \, |t| = \mathbf{u}^\top M_F \mathbf{v}
@@ -99,19 +99,19 @@ if DEMO:
 # ## 2. Two scalar spaces and their gradients
 #
 # **Hats.** A vertex function is interpolated linearly with the hat functions
-# `φ_i`; its gradient is constant per face, `∇φ_i = n × e_i / (2|t|)` with `e_i`
-# the edge opposite `i`, oriented by the face (chapter 00 derived it). Values at
+# $\varphi _i$; its gradient is constant per face, `∇φ_i = n × e_i / (2|t|)` with `e_i`
+# the edge opposite $i$, oriented by the face (chapter 00 derived it). Values at
 # shared edges agree from both sides: the space is *conforming*.
 #
 # **Crouzeix–Raviart (CR).** An edge function stores the value at each edge
-# midpoint and is linear per face. Inside triangle `t`, the basis function of
-# local edge `k` (opposite corner `k`) is `ψ_k = 1 − 2 φ_k`: it is 1 at the
-# midpoint of edge `k` and 0 at the two other midpoints. Neighbouring faces
+# midpoint and is linear per face. Inside triangle $t$, the basis function of
+# local edge $k$ (opposite corner $k$) is `ψ_k = 1 − 2 φ_k`: it is 1 at the
+# midpoint of edge $k$ and 0 at the two other midpoints. Neighbouring faces
 # agree only at the midpoint, so the space is *non-conforming*. Its gradient is
 # `∇ψ_k = −2 ∇φ_k` — the identity `∇φ_i = −½ ∇ψ_jk` of §2.
 #
 # We derive the CR element from the reference triangle exactly as chapter 00
-# did for P1: first in terms of the first fundamental form `G`, then in edge
+# did for P1: first in terms of the first fundamental form $G$, then in edge
 # vectors for the emitted kernels.
 
 # %%
@@ -161,11 +161,11 @@ assert sp.simplify(root * integrate_reference(psi[0]) - area / 3) == 0
 M_cr_int
 
 # %% [markdown]
-# Two facts fall out. The CR mass matrix is **diagonal**, `|t|/3` per edge and
+# Two facts fall out. The CR mass matrix is **diagonal**, $|t|/3$ per edge and
 # face, so summed over the two faces of an edge it is exactly the lumped edge
 # area `a_ij` of the Notations (one third of the incident areas). And the CR
 # stiffness is `4 ×` the P1 stiffness: its off-diagonal entry between local
-# edges `a` and `b` is `−2 cot θ_c`, `c` the corner where they meet, which is
+# edges $a$ and $b$ is `−2 cot θ_c`, `c` the corner where they meet, which is
 # Eq. 10 read as a matrix (positive semi-definite, like Eq. 11).
 #
 # ```eq 10
@@ -306,14 +306,14 @@ if DEMO:
     assert max(max(r_[1:]) for r_ in rows_par) < 1e-11
 
 # %% [markdown]
-# **Averaging.** A vertex function `f` and the edge function `(f_i + f_j)/2`
+# **Averaging.** A vertex function $f$ and the edge function `(f_i + f_j)/2`
 # are the *same* piecewise-linear function: on each face the two linear
 # interpolants agree at the three midpoints. So the averaging operator has
 # entries ½ (errata E1 — the notes print 1), and `G_cr A = G` holds exactly.
 #
 # **J and rotated gradients.** `J u = n × u` turns a face vector a quarter turn
-# counter-clockwise. Rotated gradients `J∇f` are the level-set-following
-# "stream" fields; for a conforming `f` they are tangent to the level lines.
+# counter-clockwise. Rotated gradients $J\nabla f$ are the level-set-following
+# "stream" fields; for a conforming $f$ they are tangent to the level lines.
 
 # %%
 if DEMO:
@@ -429,10 +429,10 @@ if DEMO:
 #
 # *Laplacians (Eq. 10, 11).* Minus divergence of gradient, for each space:
 # `L_e = G_crᵀ M_F G_cr` (off-diagonal `−2 cot θ`, Eq. 10) and
-# `L = Gᵀ M_F G` (Eq. 11). Both positive semi-definite.
+# $L = G^\top  M_F G$ (Eq. 11). Both positive semi-definite.
 #
 # *Eq. 12.* Since `G_cr A = G`, pre-multiplying by `Aᵀ` turns edge operators into
-# vertex operators: `Aᵀ L_e A = L`, `Aᵀ div_e = div_v`, `Aᵀ curl_e = curl_v` —
+# vertex operators: $A^\top  L_e A = L$, `Aᵀ div_e = div_v`, `Aᵀ curl_e = curl_v` —
 # exactly as printed once `A = ½` and Eq. 9 carries its ½ (errata E6).
 #
 # ```eq 8
@@ -468,7 +468,7 @@ if DEMO:
 # ```
 #
 # *What is curl-free?* The notes state `∇ × ∇f = ∇·(J∇f) = 0` "for either"
-# kind of `f`. What holds is the mixed statement the Hodge decomposition needs:
+# kind of $f$. What holds is the mixed statement the Hodge decomposition needs:
 # a conforming gradient has a continuous tangential component across every
 # edge, so its **edge** curl vanishes, while a CR gradient has zero **vertex**
 # curl (and the rotated versions are divergence-free in the same pairing). The
@@ -511,14 +511,14 @@ if DEMO:
 # ## 4. Hodge–Helmholtz decomposition with mixed elements (Eq. 13, 14)
 #
 # *Why mixed.* With one scalar space for both potentials the counting cannot
-# work. Hats for both: `∇V` and `J∇V` are orthogonal on a closed mesh but only
-# `2(|V| − 1)` dimensional, so `2(|F| − |V| + 1) = |F| − 2 + 4g` directions are
+# work. Hats for both: $\nabla V$ and $J\nabla V$ are orthogonal on a closed mesh but only
+# $2(|V| - 1)$ dimensional, so $2(|F| - |V| + 1) = |F| - 2 + 4g$ directions are
 # left over — far more than the `2g` of the smooth theory. CR for both:
-# `2(|E| − 1) > 2|F|` directions that cannot be independent — the two spaces
-# *overlap* in `|F| − 2` dimensions and are not orthogonal (the ±2 above). The
-# mixed choice, hats for `f` and CR for `g`, gives `(|V| − 1) + (|E| − 1)`
-# orthogonal directions, and Euler's formula with `3|F| = 2|E|` leaves exactly
-# `2|F| − |V| − |E| + 2 = 2g`.
+# $2(|E| - 1) > 2|F|$ directions that cannot be independent — the two spaces
+# *overlap* in $|F| - 2$ dimensions and are not orthogonal (the ±2 above). The
+# mixed choice, hats for $f$ and CR for $g$, gives $(|V| - 1) + (|E| - 1)$
+# orthogonal directions, and Euler's formula with $3|F| = 2|E|$ leaves exactly
+# $2|F| - |V| - |E| + 2 = 2g$.
 
 # %%
 if DEMO:
@@ -536,8 +536,8 @@ if DEMO:
 # %% [markdown]
 # *The solves.* The gradient part is the L2-closest conforming gradient:
 # minimizing `⟨⟨∇f − u, ∇f − u⟩⟩` gives the normal equations
-# `Gᵀ M_F G f = Gᵀ M_F u`, i.e. `L f = −div_v u` (Eq. 13). The rotated part is
-# the closest `J∇g` with `g` in CR; since `Jᵀ M_F J = M_F` the normal equations
+# $G^\top  M_F G f = G^\top  M_F u$, i.e. `L f = −div_v u` (Eq. 13). The rotated part is
+# the closest $J\nabla g$ with $g$ in CR; since $J^\top  M_F J = M_F$ the normal equations
 # are `L_e g = −curl_e u` (Eq. 14). Both matrices are singular (constants), so
 # refimpl **pins** the lowest-index unknown of every component to 0, factors the
 # reduced SPD matrix once (`refimpl.linalg.spd_factor`: a sparse Cholesky from
@@ -545,7 +545,7 @@ if DEMO:
 # a minimum-degree ordering) and then shifts the potential to zero area-weighted
 # mean. The
 # right-hand sides are consistent (`1ᵀ div_v u = 0`), so pinning changes only the
-# constant. `h = u − ∇f − J∇g` is what is left.
+# constant. $h = u - \nabla f - J\nabla g$ is what is left.
 #
 # ```eq 13
 # tex: [\Delta f]_i = -[\nabla\cdot\mathbf{u}]_i \iff G^\top M_F G\, f = G^\top M_F \mathbf{u}
@@ -568,18 +568,18 @@ if DEMO:
 # `±Σ_{e ∈ ∂} g_e (f_j − f_i)`, so one of the potentials must be constrained on
 # the boundary:
 #
-# * `"tangential"`: `g = 0` on boundary edges (`J∇g` has no flux through `∂`);
+# * `"tangential"`: $g = 0$ on boundary edges ($J\nabla g$ has no flux through `∂`);
 #   the harmonic part is then orthogonal to *every* conforming gradient, i.e.
 #   divergence-free up to the boundary: it is tangent to `∂`.
-# * `"normal"`: `f = 0` on boundary vertices (`∇f ⟂ ∂`); the harmonic part is
+# * `"normal"`: $f = 0$ on boundary vertices (`∇f ⟂ ∂`); the harmonic part is
 #   curl-free at every edge and normal to `∂`.
 #
-# Counting for a connected mesh with `b ≥ 1` boundary loops, `|E_∂| = |V_∂|`
-# boundary edges/vertices, `3|F| = 2|E| − |E_∂|` and `χ = |V| − |E| + |F|`:
+# Counting for a connected mesh with $b \geq  1$ boundary loops, `|E_∂| = |V_∂|`
+# boundary edges/vertices, `3|F| = 2|E| − |E_∂|` and $\chi  = |V| - |E| + |F|$:
 # tangential leaves `2|F| − (|V| − 1) − (|E| − |E_∂|) = 3|F| − 2|E| + |E_∂| − χ + 1
 # = 1 − χ`, normal leaves `2|F| − (|V| − |V_∂|) − (|E| − 1)`, the same `1 − χ`.
-# With `χ = 2 − 2g − b` both are **`2g + b − 1`**: 0 for a disk, 1 for an annulus,
-# `b − 1` for a sphere with `b` holes (errata E9 records how the notes phrase it).
+# With $\chi  = 2 - 2g - b$ both are **`2g + b − 1`**: 0 for a disk, 1 for an annulus,
+# `b − 1` for a sphere with $b$ holes (errata E9 records how the notes phrase it).
 # Constraining neither potential loses orthogonality; constraining both leaves
 # `|E_∂| − χ`, which depends on the mesh, not on the topology. All computed live:
 
@@ -687,12 +687,12 @@ if DEMO:
 # ## 5. The de Rham vector Laplacian (Eq. 15)
 #
 # Penalizing the vertex divergence and the edge curl, each squared and divided
-# by its lumped area, gives a quadratic form on the `2|F|` frame coordinates:
+# by its lumped area, gives a quadratic form on the $2|F|$ frame coordinates:
 # `L_dR = D_vᵀ diag(1/a_i) D_v + C_eᵀ diag(1/a_ij) C_e`. Its kernel is exactly
 # the space of fields that are divergence-free per vertex and curl-free per
 # edge — the harmonic space (`2g` on closed meshes). With our Galerkin
 # divergence, Eq. 15 tends to `∫ div² + ∫ curl²`, twice the `E_A` of Eq. 5
-# (errata E8): for `∇z` on the unit sphere it tends to `∫ (2z)² = 16π/3`.
+# (errata E8): for $\nabla z$ on the unit sphere it tends to `∫ (2z)² = 16π/3`.
 #
 # ```eq 15
 # tex: E_A(\mathbf{u}) = \sum_i \frac{[\nabla\cdot\mathbf{u}]_i^2}{a_i} + \sum_{ij} \frac{[\nabla\times\mathbf{u}]_{ij}^2}{a_{ij}} = \mathbf{u}^\top L_{dR}\, \mathbf{u}, \quad L_{dR} = D_v^\top \operatorname{diag}(1/a_i) D_v + C_e^\top \operatorname{diag}(1/a_{ij}) C_e
@@ -730,13 +730,13 @@ if DEMO:
 # %% [markdown]
 # ## 6. Convergence, measured live
 #
-# * Sphere: `u = ∇z + J∇(xy)` (surface fields sampled at face centroids and
+# * Sphere: $u = \nabla z + J\nabla (xy)$ (surface fields sampled at face centroids and
 #   projected to the face planes); the recovered parts converge in the Eq. 7
 #   norm at rate 1, the expected order for piecewise-constant fields; the
 #   harmonic part is zero at every level.
-# * Torus of revolution: `∇φ = (−y, x, 0)/ρ²` and `J∇φ` span the harmonic fields;
+# * Torus of revolution: $\nabla \varphi  = (-y, x, 0)/\rho ^2$ and $J\nabla \varphi$ span the harmonic fields;
 #   with `u = ∇z + 0.7∇φ − 0.3J∇φ` the recovered harmonic part converges at rate 1.
-# * CR Laplacian spectrum on icospheres: clusters `l = 2, 3` converge to `l(l+1)`
+# * CR Laplacian spectrum on icospheres: clusters $l = 2, 3$ converge to `l(l+1)`
 #   at rate 2.
 #
 # The same studies run in `verification` (`face.sphere_decomposition_rate`,

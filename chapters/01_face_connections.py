@@ -49,7 +49,7 @@ if DEMO:
 #
 # A face field lives on faces, so the natural "edges" between its values are
 # the **dual edges**: one per interior primal edge, joining the two faces that
-# share it. refimpl orients the dual edge of the canonical edge `e = (i, j)`
+# share it. refimpl orients the dual edge of the canonical edge $e = (i, j)$
 # (`i < j`) from its left face `L = edge_faces[e, 0]` (the face that runs
 # `i → j`) to its right face `R = edge_faces[e, 1]`. A dual-edge array has one
 # entry per interior edge, in canonical edge order (`face.interior_edges(mesh)`
@@ -59,8 +59,8 @@ if DEMO:
 # one about the common edge until it lies in the plane of the other (the
 # *hinge map*). In the flattened pair, "the same vector" in both triangles
 # simply means the same arrow, translated. Rotating about the edge keeps the
-# edge direction `t` fixed, so the angle a vector makes with `t` is what is
-# preserved. If `θ_L`, `θ_R` are the angles of `t` in the two face frames, the
+# edge direction $t$ fixed, so the angle a vector makes with $t$ is what is
+# preserved. If $\theta _L$, $\theta _R$ are the angles of $t$ in the two face frames, the
 # complex coordinates are related by
 #
 # $$ z_R = e^{\,i\rho_e} z_L, \qquad \rho_e = \theta_R - \theta_L , $$
@@ -89,7 +89,7 @@ if DEMO:
 # image: 01b_fig4_transport.png
 # ```
 #
-# Take a folded pair of triangles, a vector `u` in `L` and an extra rotation
+# Take a folded pair of triangles, a vector `u` in $L$ and an extra rotation
 # `φ = 0.5`. We perform the four steps of the notes' Fig. 4 with explicit 3-D
 # rotations and compare the result with the one-line complex formula.
 
@@ -172,12 +172,12 @@ if DEMO:
 # ## 2. Holonomy around a vertex is its angle defect
 #
 # Walk counter-clockwise (seen from outside) once around the faces of a vertex
-# `v`. Each dual edge crossed contributes `±ρ_e`: the loop around `v` crosses
-# the dual edge of `e = (i, j)` from `R` to `L` when `v = i` and from `L` to
-# `R` when `v = j`, so the total rotation is `(d0ᵀ ρ)_v` with the DEC incidence
-# `d0` (`+1` at `j`, `−1` at `i`) restricted to interior edges
+# $v$. Each dual edge crossed contributes `±ρ_e`: the loop around $v$ crosses
+# the dual edge of $e = (i, j)$ from $R$ to $L$ when $v = i$ and from $L$ to
+# $R$ when $v = j$, so the total rotation is $(d0^\top  \rho )_v$ with the DEC incidence
+# `d0` (`+1` at $j$, `−1` at $i$) restricted to interior edges
 # (`face.vertex_incidence`). A vector keeps its angle to each edge it crosses;
-# after the full turn the edge directions have swept `Σθ` instead of `2π`, so
+# after the full turn the edge directions have swept `Σθ` instead of $2\pi$, so
 # the vector comes back turned by the angle defect `κ_v = 2π − Σθ` (notes
 # Part I §6, "Discrete holonomy"; Introduction §3.4 "Curvature of connection").
 # The identity holds modulo 2π, to round-off:
@@ -203,8 +203,8 @@ if DEMO:
 # %% [markdown]
 # *Gauss–Bonnet from holonomy.* On a closed mesh every dual edge enters the
 # loops of its two endpoints with opposite signs, so `Σ_v H_v = 0` exactly for
-# the raw sums of wrapped angles. Writing `H_v = κ_v + 2π m_v` with integers
-# `m_v` then gives `Σ κ_v = −2π Σ m_v`: the last column is `−χ` on every closed
+# the raw sums of wrapped angles. Writing $H_v = \kappa _v + 2\pi  m_v$ with integers
+# `m_v` then gives `Σ κ_v = −2π Σ m_v`: the last column is $-\chi$ on every closed
 # mesh above, which is the discrete Gauss–Bonnet theorem read off the
 # connection. (With boundary the fans of boundary vertices are open; refimpl
 # reports no holonomy there — `NaN` — and the column is meaningless.)
@@ -245,14 +245,14 @@ if DEMO:
 # %% [markdown]
 # ## 3. Non-contractible loops: tree–cotree generators
 #
-# On a surface of genus `g` the vertex loops do not span all dual cycles.
+# On a surface of genus $g$ the vertex loops do not span all dual cycles.
 # `face.dual_generators` builds the missing ones by the tree–cotree
 # construction: a spanning tree `T*` of the dual graph (breadth-first, scipy
-# csgraph), then a spanning tree `T` of the primal edges not crossed by `T*`
+# csgraph), then a spanning tree $T$ of the primal edges not crossed by `T*`
 # (all boundary vertices merged into one node); each interior edge in neither
 # tree closes one dual cycle, whose tree part is recovered by one sparse
 # triangular solve with the tree incidence. Counts: `2g` on closed surfaces,
-# `2g + b − 1` with `b` boundary loops (the extra `b − 1` go around holes).
+# `2g + b − 1` with $b$ boundary loops (the extra `b − 1` go around holes).
 # The holonomy around a generator depends on the geometry, not only on the
 # topology; it is what a global field has to respect.
 
@@ -270,14 +270,14 @@ if DEMO:
 #
 # An **n-RoSy** is a set of `n` vectors `z, z e^{2πi/n}, …` per face (notes
 # Part I §5). refimpl stores a representative `z` (as a world vector) and
-# computes with the **power representation** `w = z^n`, which is the same for
+# computes with the **power representation** $w = z^n$, which is the same for
 # all `n` representatives; transport multiplies `w` by `e^{inρ}`
 # (`face.to_power`, `face.from_power`, `face.rosy_vectors`). An **n-polyvector**
 # (Diamanti et al. 2014) is any `n` vectors per face, stored as the
 # coefficients of the monic polynomial with those roots; an n-RoSy is the
 # polyvector `x^n − w`. Transport multiplies the coefficient of `x^k` by
-# `e^{i(n−k)ρ}` (every root turns by `ρ`). The **matching** across a dual edge
-# says which vector of `L` goes to which vector of `R` after transport
+# `e^{i(n−k)ρ}` (every root turns by $\rho$). The **matching** across a dual edge
+# says which vector of $L$ goes to which vector of $R$ after transport
 # (`face.rosy_matching`: a shift by `−m`; `face.polyvector_matching`: the best
 # permutation).
 
@@ -303,17 +303,17 @@ if DEMO:
 #
 # Compare the field with its own transport across each dual edge: the
 # **deviation** `δ_e = wrap(arg w_R − arg w_L − nρ_e)` is `n` times the angle
-# from the transported vector to the nearest representative in `R`. Around an
+# from the transported vector to the nearest representative in $R$. Around an
 # interior vertex the deviations and the holonomy add up to a whole number of
 # turns of `w`:
 #
 # $$ \operatorname{ind}_v = \frac{(d_0^T\delta)_v + n\,\kappa_v}{2\pi n} \in \tfrac1n\mathbb Z $$
 #
 # (`face.singularity_index`, returned as `fractions.Fraction`; positive means
-# the field turns counter-clockwise as one walks counter-clockwise around `v`:
+# the field turns counter-clockwise as one walks counter-clockwise around $v$:
 # a source or a vortex has index `+1`). Since `Σ_v (d0ᵀδ)_v = 0` and
 # `Σ κ_v = 2πχ`, the indices of **any** non-vanishing field on a closed mesh
-# add up to `χ` — the discrete Poincaré–Hopf theorem holds exactly, not
+# add up to $\chi$ — the discrete Poincaré–Hopf theorem holds exactly, not
 # approximately.
 #
 # *Boundary convention.* A boundary vertex has an open fan and no index
@@ -321,15 +321,15 @@ if DEMO:
 # gives `Σ_{interior} ind_v = χ − W`, where
 # `W = Σ_{v ∈ ∂} ((d0ᵀδ)_v + nκ_v)/(2πn)` (`face.boundary_winding`) measures
 # how the boundary turns relative to the field (a constant field on a disk:
-# `W = 1`).
+# $W = 1$).
 
 # %% [markdown]
 # ## 6. The smoothest n-direction field
 #
 # Following Knöppel et al. 2013 (face version), the smoothest field minimizes
-# `Σ_e w_e |w_R − e^{inρ_e} w_L|²` over power fields of unit `L²` norm
+# `Σ_e w_e |w_R − e^{inρ_e} w_L|²` over power fields of unit $L^2$ norm
 # (`Σ_t |t| |w_t|² = 1`, the mass of Eq. 7): the eigenvector of the smallest
-# eigenvalue of `A w = λ M w` (`face.nfield_energy`, `face.smoothest_field`).
+# eigenvalue of $A w = \lambda  M w$ (`face.nfield_energy`, `face.smoothest_field`).
 # The weights decide what continuous energy this approximates. With values
 # sampled at circumcentres, a difference across a dual edge of length `|e*|`
 # is a derivative times `|e*|`, and the diamond of `e` and `e*` has area
@@ -339,7 +339,7 @@ if DEMO:
 # edges, where refimpl raises and the caller may fall back to `weights="uniform"`).
 #
 # On the unit sphere the continuous problem is the Bochner Laplacian of the
-# n-th power bundle, `λ = l(l+1) − n²` for `l ≥ n` with multiplicity `2l+1`:
+# n-th power bundle, $\lambda  = l(l+1) - n^2$ for $l \geq  n$ with multiplicity `2l+1`:
 # the first cluster is `n` (2n+1 values), the next `3n + 2` (2n+3 values).
 # Measured on icospheres (the eigen-solver is guarded by a Sylvester inertia
 # count, `face.nfield_spectrum`):
@@ -370,7 +370,7 @@ if DEMO:
 
 # %% [markdown]
 # Second order in `h` for both clusters (levels 2–5, as the verification study
-# `face.nfield_sphere_spectrum`; on icosphere(1) the `3n+2` cluster of `n = 4`
+# `face.nfield_sphere_spectrum`; on icosphere(1) the `3n+2` cluster of $n = 4$
 # is still pre-asymptotic).
 #
 # Here is the smoothest cross field (n = 4) on `eight.off` (genus 2), drawn by
@@ -398,23 +398,23 @@ if DEMO:
 #
 # Crane et al. 2010 turn the question around: choose the singularities, then
 # find the connection in which the wanted field is parallel. Adjust the
-# Levi-Civita connection by one angle `φ_e` per dual edge so that
+# Levi-Civita connection by one angle $\varphi _e$ per dual edge so that
 #
-# * around every interior vertex the adjusted holonomy is `2π k_v`
-#   (`(d0ᵀφ)_v = 2πk_v − κ_v`, with the prescribed index `k_v`, 0 elsewhere),
+# * around every interior vertex the adjusted holonomy is $2\pi  k_v$
+#   ($(d0^\top \varphi )_v = 2\pi k_v - \kappa _v$, with the prescribed index `k_v`, 0 elsewhere),
 # * around every generator the holonomy is a prescribed value (default 0)
-#   modulo `2π/n`,
+#   modulo $2\pi /n$,
 #
-# and take the smallest such `φ`. refimpl minimizes the plain ℓ2 norm `Σ φ_e²`
+# and take the smallest such $\varphi$. refimpl minimizes the plain ℓ2 norm `Σ φ_e²`
 # of Crane et al. 2010 (optionally `Σ φ_e²/w_e`, `norm="dec"`), which is one
-# sparse solve with `A Aᵀ` for the stacked constraints `A`. The constraint
+# sparse solve with `A Aᵀ` for the stacked constraints $A$. The constraint
 # kernel consists exactly of the exact dual 1-forms, so the minimizer is
-# co-closed (`Dᵀφ = 0`, a test checks it). On a closed mesh the vertex rows
+# co-closed ($D^\top \varphi  = 0$, a test checks it). On a closed mesh the vertex rows
 # add up to `Σ_v (2πk_v − κ_v) = 2π(Σk_v − χ)`: solvable only if the indices
-# sum to `χ`, and `face.trivial_connection` raises `IndexSumError` otherwise.
-# Transporting one vector along a dual spanning tree with `ρ + φ` gives the
+# sum to $\chi$, and `face.trivial_connection` raises `IndexSumError` otherwise.
+# Transporting one vector along a dual spanning tree with $\rho  + \varphi$ gives the
 # field; its measured indices equal the prescribed ones whenever
-# `|nφ_e| < π` everywhere (otherwise refimpl raises
+# $|n\varphi _e| < \pi$ everywhere (otherwise refimpl raises
 # `UnrepresentableSingularityError`: a face field cannot turn by more than π
 # per dual edge, e.g. index 3/4 of a cross field at a valence-5 vertex).
 
@@ -516,7 +516,7 @@ if DEMO:
 # vertices and the same index modulo 1, but reports it modulo 4: its
 # `singularityIndex` takes values in {0, 1, 2, 3} (quarter turns), so a
 # `−1/4` singularity reads `3` (= +3/4) and a `−1/2` reads `2`. The sign and
-# the integer part are lost, and the sum over the mesh is not `χ` (last two
+# the integer part are lost, and the sum over the mesh is not $\chi$ (last two
 # columns). No convention mapping can repair this in an adapter (index `+3/4`
 # and `−1/4` give the same output), so the suite's libigl adapter exposes the
 # operator only as the subject `verification.adapters.libigl_adapter:cross_field_subject`;
@@ -542,7 +542,7 @@ if DEMO:
 #   ~4e-15 rad on every shared mesh (§2); prescribed singularities are met
 #   exactly by one sparse solve (§7).
 # * *Requires a choice of frame per triangle* — the connection angles depend
-#   on it (a test relabels the corners of every face and sees `ρ` change),
+#   on it (a test relabels the corners of every face and sees $\rho$ change),
 #   holonomies and indices do not.
 # * *No vector at vertices and edges* — all curvature sits at the vertices, so
 #   singularities can only be located at vertices, and an index needs the

@@ -20,7 +20,7 @@
 # 1. the de Rham map (sampling by integration) and Whitney interpolation
 #    (Eq. 16), whose 1-form basis we derive in sympy together with its
 #    Galerkin mass matrix, emitted to `refimpl/_generated/whitney.py`;
-# 2. `d`, `⋆`, `δ` and the 1-form Hodge Laplacian (Eq. 17 and its row, Eq. 18);
+# 2. $d$, `⋆`, $\delta$ and the 1-form Hodge Laplacian (Eq. 17 and its row, Eq. 18);
 # 3. the Hodge decomposition (Eq. 19), harmonic bases of dimension 2g on closed
 #    surfaces and 2g + b − 1 with either boundary condition;
 # 4. the design method of Fisher et al. 2007 (§4, Eq. 20 and the Z1–Z3 vector
@@ -71,7 +71,7 @@ if DEMO:
 # Inside a triangle with barycentric coordinates `α_0, α_1, α_2` the Whitney
 # 1-form of the local edge from corner a to corner b is
 # `W_ab = α_a ∇α_b − α_b ∇α_a`. We work in the parameter chart of chapter 00
-# (`x = p0 + s a + t b`, metric `G`), where `∇α_i · ∇α_j = g_iᵀ G⁻¹ g_j`, and
+# ($x = p0 + s a + t b$, metric $G$), where `∇α_i · ∇α_j = g_iᵀ G⁻¹ g_j`, and
 # check three facts before printing anything:
 #
 # * its line integral is 1 along its own edge and 0 along the two others (the
@@ -80,7 +80,7 @@ if DEMO:
 #   term by term (with `∇α_i = p_jk^⊥ / 2|t|`);
 # * the Galerkin mass `∫_t W_k · W_l dA`, evaluated on the edge values of a
 #   constant field `u` (for which Whitney interpolation is exact), gives
-#   `|t| |u|²`.
+#   $|t| |u|^2$.
 #
 # ```eq 16
 # tex: \mathbf{u}(\alpha_i, \alpha_j, \alpha_k) = \left( (c_{ki}\alpha_k - c_{ij}\alpha_j)\, \mathbf{p}_{jk}^{\perp} + (c_{ij}\alpha_i - c_{jk}\alpha_k)\, \mathbf{p}_{ki}^{\perp} + (c_{jk}\alpha_j - c_{ki}\alpha_i)\, \mathbf{p}_{ij}^{\perp} \right) / 2|t_{ijk}| = \sum_{ab} c_{ab} \left(\alpha_a \nabla\alpha_b - \alpha_b \nabla\alpha_a\right)
@@ -143,7 +143,7 @@ MW_param
 # are `∇α_i = n × e_i / (2|t|)`, so `∇α_i · ∇α_j = e_i · e_j / (4|t|²)`, and
 # `∫_t α_a α_b dA = |t|(1 + δ_ab)/12`. Expanding `W_k · W_l` with these gives
 # the emitted mass; we check it against `MW_param` at the metric of the
-# coordinates (the dot products of `a = e2`, `b = −e1`).
+# coordinates (the dot products of $a = e2$, $b = -e1$).
 
 # %%
 Esym = sp.Matrix(3, 3, lambda k, c: sp.Symbol(f"e{k}_{'xyz'[c]}", real=True))
@@ -345,7 +345,7 @@ if DEMO:
 # Galerkin mass for ⋆1. The codifferentials are the ⋆-adjoints of d,
 # `δ1 = ⋆0⁻¹ d0ᵀ ⋆1`, `δ2 = ⋆1⁻¹ d1ᵀ ⋆2`, and with these signs **δ1 is minus the
 # divergence** (erratum E12; §4.2 of the notes silently uses this sign when it
-# calls positive `s_v` sinks). `M = d1ᵀ ⋆2 d1 + ⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1` (Eq. 17)
+# calls positive `s_v` sinks). $M = d1^\top  \star 2 d1 + \star 1 d0 \star 0^{-1} d0^\top  \star 1$ (Eq. 17)
 # is the weak form: `cᵀ M c` is the squared curl plus squared divergence, and
 # the spectrum of the Hodge Laplacian is that of the pencil `(M, ⋆1)`.
 #
@@ -391,7 +391,7 @@ if DEMO:
 # %% [markdown]
 # **Eq. 18 (erratum E10).** Written out for the edge `e_ij` with the face
 # `t_ijk` on its left and `t_ijl` on its right, the row of M has the second
-# face term with a **plus** sign (both faces contribute `+1/|t|` to the
+# face term with a **plus** sign (both faces contribute $+1/|t|$ to the
 # diagonal: the curl energy is a sum of squares), and the divergence bracket
 # with the **opposite** sign to the printed one when the sums run over edges
 # oriented away from `v_j` and `v_i`: `⋆1_e (Σ_k ⋆1_ik c_ik / |v_i*| −
@@ -637,7 +637,7 @@ if DEMO:
 # ## 8. Design after Fisher et al. 2007 (§4)
 #
 # `design(mesh, s=..., r=..., constraints=..., boundary=...)` solves the normal
-# equations of §4.1, `(M + Zᵀ W Z) c = d1ᵀ ⋆2 r + ⋆1 d0 s + Zᵀ W c_z` (with the
+# equations of §4.1, $(M + Z^\top  W Z) c = d1^\top  \star 2 r + \star 1 d0 s + Z^\top  W c_z$ (with the
 # free boundary condition `⋆1 d0 s` becomes `Dᵀ s`, §8.1), after
 # the zero-mean corrections of §4.2 (per component, and only where the
 # divergence theorem constrains the data). Pictures below are the situations of
@@ -946,7 +946,7 @@ if DEMO:
 #
 # * **No frames** (notes' pros): every quantity above was computed without a
 #   tangent frame; the only orientation is the edge's, fixed by vertex order.
-# * **Exact structure**: `d1 d0 = 0` holds exactly in integers, Stokes holds
+# * **Exact structure**: $d1 d0 = 0$ holds exactly in integers, Stokes holds
 #   to rounding for linear fields, and the harmonic dimension is topological
 #   (2g, 2g + b − 1) on every mesh, Delaunay or not.
 # * **Accuracy**: the spectrum converges at O(h²) on Delaunay meshes, the

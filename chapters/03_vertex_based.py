@@ -16,7 +16,7 @@
 #
 # 1. a tangent plane per vertex, obtained by flattening its fan of triangles
 #    with the angle rescaling of Eq. 21;
-# 2. a discrete connection between those planes (the transports `ρ_ij` of
+# 2. a discrete connection between those planes (the transports $\rho _{ij}$ of
 #    §2.2, Eq. 25) and its curvature per face;
 # 3. the basis `Ψ_i` of §2.3, its covariant derivative (§3.1) — derived here in
 #    sympy from the definition and compared with the closed form printed in the
@@ -56,18 +56,18 @@ if DEMO:
 # %% [markdown]
 # ## 1. A tangent plane per vertex (Eq. 21)
 #
-# Around an interior vertex `v` the corner angles add up to `2π − κ_v`, where
-# `κ_v` is the angle defect. Multiplying each of them by
+# Around an interior vertex $v$ the corner angles add up to $2\pi  - \kappa _v$, where
+# $\kappa _v$ is the angle defect. Multiplying each of them by
 # `r_v = 2π / Σ α` makes the fan close up exactly once: we get a flat chart of
-# the one-ring in which every edge leaving `v` is a straight ray at a *polar
-# angle* `θ_vw`. Polar angle 0 is the ray to the first neighbour of the
+# the one-ring in which every edge leaving $v$ is a straight ray at a *polar
+# angle* $\theta _{vw}$. Polar angle 0 is the ray to the first neighbour of the
 # one-ring (the same edge that fixes `e1` of `mesh.vertex_frames`), and angles
-# grow counter-clockwise seen from outside. A tangent vector at `v` is then one
+# grow counter-clockwise seen from outside. A tangent vector at $v$ is then one
 # complex number whose argument is measured in that chart.
 #
-# *Boundary vertices* keep `r_v = 1`. Stretching their fan to a half-plane
+# *Boundary vertices* keep $r_v = 1$. Stretching their fan to a half-plane
 # would disguise the turning of the boundary as curvature of the surface; with
-# `r_v = 1` a flat disk carries a flat connection and a constant field has zero
+# $r_v = 1$ a flat disk carries a flat connection and a constant field has zero
 # energy.
 #
 # ```eq 21
@@ -88,11 +88,11 @@ if DEMO:
 # %% [markdown]
 # ## 2. Transport along edges and curvature per face (§2.2, Eq. 25)
 #
-# A vector at `i` that makes the angle `β` with the edge `i → j` should arrive
-# at `j` making the same angle with that edge, which at `j` points in the
-# direction `θ_ji + π`. In coordinates:
+# A vector at $i$ that makes the angle $\beta$ with the edge `i → j` should arrive
+# at $j$ making the same angle with that edge, which at $j$ points in the
+# direction $\theta _{ji} + \pi$. In coordinates:
 #
-# `z_j = exp(i ρ_ij) z_i`,  `ρ_ij = θ_ji + π − θ_ij`,  `ρ_ji = −ρ_ij`.
+# `z_j = exp(i ρ_ij) z_i`,  $\rho _{ij} = \theta _{ji} + \pi  - \theta _{ij}$,  $\rho _{ji} = -\rho _{ij}$.
 #
 # Around a counter-clockwise face `(i, j, k)` the three transports compose to
 # `exp(i(ρ_ij + ρ_jk + ρ_ki))`. The sum telescopes to `4π + Σ_v (r_v − 1) α_v`
@@ -103,10 +103,10 @@ if DEMO:
 #
 # which hands each vertex's defect to its faces in proportion to their corner
 # angles. Summed over the mesh it gives `Σ_v κ_v` over interior vertices:
-# `2πχ` on a closed surface (Gauss–Bonnet), and `2πχ` minus the boundary's
+# $2\pi \chi$ on a closed surface (Gauss–Bonnet), and $2\pi \chi$ minus the boundary's
 # turning `Σ(π − Σα)` with boundary. Note that only the *holonomy*
 # `exp(i(ρ_ij + ρ_jk + ρ_ki))` is defined by the transports; reading it as an
-# angle in `(−π, π]` recovers `K_t` only while `|K_t| < π`, which is why the
+# angle in `(−π, π]` recovers `K_t` only while $|K_t| < \pi$, which is why the
 # code uses the lift. For n-direction fields in the power representation
 # (`z ↦ z^n`) every angle is multiplied by `n`: transport `exp(i n ρ_ij)`,
 # curvature `n K_t`.
@@ -131,13 +131,13 @@ if DEMO:
 #
 # §2.2 lets each face carry its own frame and a connection 1-form written
 # with Whitney forms, `η_t = τ_0 φ_12 + τ_1 φ_20 + τ_2 φ_01` (local corners
-# 0, 1, 2; `τ_k` is the value on the half-edge opposite corner `k`), plus a
+# 0, 1, 2; $\tau _k$ is the value on the half-edge opposite corner $k$), plus a
 # transition `a_v` from each corner's vertex frame into the face frame. The
-# conditions of §2.2 say that going from `i` to `j` through the face must
-# agree with the edge transport: `τ_ij = ρ_ij + a_j − a_i` (mod 2π), so
-# `τ_0 + τ_1 + τ_2 = K_t`: the circulation of `η_t` is the face's curvature.
+# conditions of §2.2 say that going from $i$ to $j$ through the face must
+# agree with the edge transport: $\tau _{ij} = \rho _{ij} + a_j - a_i$ (mod 2π), so
+# $\tau _0 + \tau _1 + \tau _2 = K_t$: the circulation of `η_t` is the face's curvature.
 #
-# Following DESIGN.md we spread the curvature uniformly: `τ_k = K_t / 3` (for
+# Following DESIGN.md we spread the curvature uniformly: $\tau _k = K_t / 3$ (for
 # the n-th power, `n K_t / 3`). The transitions `a_v` are then fixed up to one
 # constant per face (the face frame's own phase). Energies and matrices do not
 # depend on it, but a field *read in the face frame* (an orientation, a
@@ -149,9 +149,9 @@ if DEMO:
 # on a jittered icosphere(2) and 0.99 rad on decimated-knight
 # (`tests/test_relabeling.py`).
 #
-# Transporting the value of vertex `i` to a point `p` of the face along the
+# Transporting the value of vertex $i$ to a point $p$ of the face along the
 # straight ray from `p_i` multiplies it by `exp(i a_i + i ∫_{p_i→p} η_t)`. We
-# compute that ray integral in barycentric coordinates for general `τ`.
+# compute that ray integral in barycentric coordinates for general $\tau$.
 #
 # ```eq 25
 # tex: \rho_{ij} = \theta_{ji} + \pi - \theta_{ij} = -\rho_{ji}, \qquad \epsilon_{ij} = \rho_{ij} + a_{j \to e_{ij}} - a_{i \to e_{ij}} = 0, \qquad \tau_{ij,k} = \rho_{ij} + a_{j \to t_{ijk}} - a_{i \to t_{ijk}} \; (\mathrm{mod}\ 2\pi), \qquad \tau_{ij,k} + \tau_{jk,i} + \tau_{ki,j} = K_t = \sum_{v \in t} (r_v - 1)\, \alpha_{v,t}
@@ -286,16 +286,16 @@ ray
 
 # %% [markdown]
 # So `∫_{p_i→p} η_t = τ_ij φ_j − τ_ki φ_k`; with the uniform choice
-# `(K_t/3)(φ_j − φ_k)`, which is DESIGN.md's phase.
+# $(K_t/3)(\varphi _j - \varphi _k)$, which is DESIGN.md's phase.
 #
 # ## 3. The basis Ψ_i and its covariant derivative (§2.3, §3.1)
 #
-# In the face frame the basis function of corner `i` is
+# In the face frame the basis function of corner $i$ is
 # `Ψ_i = φ_i exp(i a_i + i g_i)`, `g_i = ∫_{p_i→p} η_t`. The covariant
 # derivative of a face-frame component function `u` is `∇u = du − i η_t u`
 # (the derivative that vanishes on fields transported by `η_t`). The notes
-# state the closed form `∇Ψ_i = Φ_i dφ_i − i K Ψ_i φ_jk` with `φ_jk` the
-# Whitney form of the opposite edge. We check it for general `τ`, i.e. for any
+# state the closed form `∇Ψ_i = Φ_i dφ_i − i K Ψ_i φ_jk` with $\varphi _{jk}$ the
+# Whitney form of the opposite edge. We check it for general $\tau$, i.e. for any
 # way of spreading the curvature inside the face: the derivative depends on
 # the connection only through `K_t = Σ τ`.
 
@@ -312,7 +312,7 @@ print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
 # %% [markdown]
 # ### Continuity
 #
-# On the edge `i → j` of face `t` (`φ_k = 0`) the face-frame value of
+# On the edge `i → j` of face $t$ ($\varphi _k = 0$) the face-frame value of
 # `u = Σ Ψ_v u_v` is
 # `exp(i a_i + i τ_ij φ_j) [φ_i u_i + φ_j exp(−i ρ_ij) u_j]`: the bracket only
 # involves the vertices and the edge, and the prefactor is the transition from
@@ -328,10 +328,10 @@ print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
 # ### Element integrals (§3.3)
 #
 # With `Y_ab = exp(−i(a_b − a_a)) ∫_t conj(Ψ_a) Ψ_b dA` (the frame-independent
-# part of the mass entry) and the same for `∇`, the vertex-frame entries are
+# part of the mass entry) and the same for $\nabla$, the vertex-frame entries are
 # `M_ij = exp(−i ρ_ij) Y_ij` and `A_ij = exp(−i ρ_ij) Y^∇_ij` for the
 # counter-clockwise half-edge `i → j` of the face; the diagonal has no phase.
-# All exponentials reduce to `exp(i K φ_k)` (`k` the third corner), which is
+# All exponentials reduce to `exp(i K φ_k)` ($k$ the third corner), which is
 # where Knöppel et al. 2013's closed forms come from. Inner products of
 # 1-forms use the Gram matrix `⟨dφ_a, dφ_b⟩ |t| = Q_ab` of the P1 stiffness:
 # `Q_{k+1,k+2} = −cot θ_k / 2`, `Q_kk = (cot θ_{k+1} + cot θ_{k+2})/2`.
@@ -411,13 +411,13 @@ Y_mass_01, F_end, F_mid, Y_stiff_00
 # Three universal functions of `Ω` carry everything:
 #
 # * mass, off-diagonal: `|t| m(Ω)`, `m(Ω) = (iΩ³ + 3Ω² − 6iΩ + 6e^{iΩ} − 6)/(3Ω⁴)`;
-#   diagonal `|t|/6`;
-# * stiffness, off-diagonal on the edge opposite corner `k`:
+#   diagonal $|t|/6$;
+# * stiffness, off-diagonal on the edge opposite corner $k$:
 #   `F_end(Ω)(cot θ_{k+1} + cot θ_{k+2}) + F_mid(Ω) cot θ_k`;
-# * stiffness, diagonal at corner `k`: `(½ + Ω²/180)(cot θ_{k+1} + cot θ_{k+2}) + Ω²/60 · cot θ_k`
+# * stiffness, diagonal at corner $k$: `(½ + Ω²/180)(cot θ_{k+1} + cot θ_{k+2}) + Ω²/60 · cot θ_k`
 #   (a polynomial: no phase survives on the diagonal).
 #
-# At `Ω = 0` they reduce to the P1 element (`m = 1/12`, `F_end = 0`,
+# At `Ω = 0` they reduce to the P1 element ($m = 1/12$, `F_end = 0`,
 # `F_mid = −½`). The closed forms divide by `Ω⁴` while `Ω = O(h²)`: on fine
 # meshes they cancel catastrophically. The series branch integrates the
 # Taylor polynomial of `exp(iΩt)` exactly, to degree `SERIES_DEGREE`; the
@@ -468,7 +468,7 @@ assert F_end_series.subs(W, 0) == 0 and F_mid_series.subs(W, 0) == -sp.Rational(
 # The first term is the Bochner element already derived (so the two parts add
 # up to `½|∇u|²`, Eq. 26); the second needs the wedge Gram matrix of the hat
 # gradients, `(dφ_a ∧ dφ_b)(e1, e2) = ±1/(2|t|)` (`+` for `(a, b)` cyclic,
-# counter-clockwise face), which — unlike the cotangent Gram matrix `Q` — does
+# counter-clockwise face), which — unlike the cotangent Gram matrix $Q$ — does
 # not depend on the shape of the triangle. The wedge element is therefore a
 # function of `Ω` alone.
 
@@ -493,11 +493,11 @@ Y_wedge_01, Y_wedge_00, wedge_series.coeff(W, 1)
 # %% [markdown]
 # ### Emitting the kernels
 #
-# Inputs: `P` (nT, 3, 3), the corner positions (as in chapter 00), and `curvature`
+# Inputs: $P$ (nT, 3, 3), the corner positions (as in chapter 00), and `curvature`
 # (nT,) (the symbol `Omega`), the bundle curvature of the face in radians. Output (nT, 2, 3)
 # complex: row 0 the diagonal entries at corners 0, 1, 2; row 1 the entry
-# `Y_{k+1,k+2}` of the counter-clockwise half-edge opposite corner `k`
-# (the local edge `k` of the conventions). The phases `exp(−i n ρ)` are applied
+# `Y_{k+1,k+2}` of the counter-clockwise half-edge opposite corner $k$
+# (the local edge $k$ of the conventions). The phases `exp(−i n ρ)` are applied
 # by `refimpl.vertex` during assembly.
 
 # %%
@@ -604,9 +604,9 @@ print("phase of (a, a+1): exp(−iρ) · exp(i K φ_(a+2)) for every τ")
 # ## 4. The sphere spectrum (§4.3, DESIGN.md)
 #
 # On the unit sphere the Bochner Laplacian of the n-th power of the tangent
-# bundle has eigenvalues `l(l+1) − n²` for `l ≥ n`, each with complex
+# bundle has eigenvalues $l(l+1) - n^2$ for $l \geq  n$, each with complex
 # multiplicity `2l+1`; the smoothest n-direction field therefore has
-# eigenvalue `n`. We solve `A u = λ M u` on icospheres and fit the rate of
+# eigenvalue `n`. We solve $A u = \lambda  M u$ on icospheres and fit the rate of
 # the relative error of each cluster mean against the mean edge length.
 
 # %%
@@ -729,7 +729,7 @@ if DEMO:
 # parts of the primer (Eq. 6) holds *exactly* for the discrete field — the
 # boundary terms of neighbouring faces cancel because Ψ is continuous in the
 # connection's sense — and it fixes the sign that errata E4 left open (E18):
-# `E_A − E_H = +∫ κ |u|²`, `κ` the curvature density `n K_t / |t|` of the bundle.
+# `E_A − E_H = +∫ κ |u|²`, $\kappa$ the curvature density $n K_t / |t|$ of the bundle.
 #
 # ```eq 5
 # tex: E_D(\mathbf{u}) = \tfrac12 \int_M |\nabla\mathbf{u}|^2 dA = \tfrac12\, u^{\mathsf{H}} A\, u = \tfrac12 (E_A + E_H), \quad E_A = \tfrac12 \int_M \left[(\operatorname{div}\mathbf{u})^2 + (\operatorname{curl}\mathbf{u})^2\right] dA = 2 \int_M |\partial_z u|^2 dA,
@@ -767,11 +767,11 @@ if DEMO:
 # Interior edges cancel between neighbours, so the indices of any field that
 # vanishes at no vertex sum to χ (Poincaré–Hopf). `design` prescribes
 # singularities with a *trivial connection* (Crane, Desbrun, Schröder 2010):
-# the smallest edge adjustment `ξ` of the n-th power connection whose holonomy
+# the smallest edge adjustment $\xi$ of the n-th power connection whose holonomy
 # is `2π n · index` around every face — the curvature is moved into the chosen
 # faces — **and** a multiple of 2π around every homology generator. The field
 # is then the parallel section of `nρ + ξ` (transported along a spanning
-# tree), and face `t` shows exactly the prescribed index as long as
+# tree), and face $t$ shows exactly the prescribed index as long as
 # `|ξ_e| < π` on every edge. Strokes are a soft penalty. The four situations of
 # Fig. 15:
 
@@ -819,10 +819,10 @@ if DEMO:
 # the 2g non-contractible loops. `homology_generators` builds them by
 # tree–cotree (a BFS tree of vertices, a spanning tree of faces on the other
 # edges; each leftover edge closes one loop). Only the holonomy *mod 2π* is
-# prescribed, so each loop keeps an integer `j`: with `ξ₀` the least-norm
+# prescribed, so each loop keeps an integer $j$: with `ξ₀` the least-norm
 # solution of the face rows and `Σ = Zᵀ(I − P)Z` the Schur complement of the
 # loop rows, `‖ξ‖² = ‖ξ₀‖² + δᵀΣ⁻¹δ` (δ the change of the loop sums), and the
-# code takes the `j` that minimizes it among the 3^{2g} lattice points around
+# code takes the $j$ that minimizes it among the 3^{2g} lattice points around
 # the rounded one. Without these rows no parallel field exists: the old
 # (face-rows-only) field has to twist, its energy is positive and, when the
 # twist is strong, it picks up extra singularity pairs. Measured below on the
@@ -884,7 +884,7 @@ if DEMO:
 # (n+1)-field); `w` is the position in the face frame. Turning the picture of
 # the singularity by θ multiplies `c` by `exp(i(n ∓ 1)θ)`, so we call θ with
 # `arg c = (n ∓ 1)θ` its orientation (defined modulo `2π/(n ∓ 1)`; a `+1`
-# vector singularity has none: `n − 1 = 0`). `design(mesh, n,
+# vector singularity has none: $n - 1 = 0$). `design(mesh, n,
 # {face: (index, angle)})` keeps the trivial connection and changes its gauge:
 # `ξ' = ξ + d0α` leaves every holonomy, hence every index, unchanged; α is
 # constant on a disc around each oriented face (radius 0.4 × the distance to

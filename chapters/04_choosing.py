@@ -95,33 +95,33 @@ if DEMO:
 # %% [markdown]
 # ## 1. Degrees of freedom and storage
 #
-# One tangent field costs `2|F|` reals in the face representation (a 2-vector
-# per face in its frame), `|E|` reals in the edge representation (one line
-# integral per edge) and `|V|` complex numbers, i.e. `2|V|` reals, in the
-# vertex representation. On a closed mesh Euler's formula `|V| − |E| + |F| = χ`
-# with `3|F| = 2|E|` gives `|E| = 3|V| − 3χ` and `|F| = 2|V| − 2χ`, so the three
+# One tangent field costs $2|F|$ reals in the face representation (a 2-vector
+# per face in its frame), $|E|$ reals in the edge representation (one line
+# integral per edge) and $|V|$ complex numbers, i.e. $2|V|$ reals, in the
+# vertex representation. On a closed mesh Euler's formula $|V| - |E| + |F| = \chi$
+# with $3|F| = 2|E|$ gives $|E| = 3|V| - 3\chi$ and $|F| = 2|V| - 2\chi$, so the three
 # costs approach the ratio **4 : 3 : 2**.
 #
 # The Hodge potentials (Conclusion, last remark) are a different matter:
 #
-# * face-based (Part I §4, Eq. 13–14): `f` conforming P1 on vertices (`|V|`),
-#   `g` Crouzeix–Raviart on edge midpoints (`|E|`);
-# * edge-based (Part II §3, Eq. 19): `α` a 0-form (`|V|`), `β` a 2-form (`|F|`);
+# * face-based (Part I §4, Eq. 13–14): $f$ conforming P1 on vertices ($|V|$),
+#   $g$ Crouzeix–Raviart on edge midpoints ($|E|$);
+# * edge-based (Part II §3, Eq. 19): $\alpha$ a 0-form ($|V|$), $\beta$ a 2-form ($|F|$);
 # * vertex-based: both potentials would naturally be P1 functions on the
-#   same vertices (`|V|` and `|V|`), the collocated choice.
+#   same vertices ($|V|$ and $|V|$), the collocated choice.
 #
 # Counting gives an exact budget for the harmonic part. Each potential loses
 # one constant per component; what is left of the field space must be the
-# harmonic space, of dimension `2g = 2 − χ` on a closed surface:
+# harmonic space, of dimension $2g = 2 - \chi$ on a closed surface:
 #
-# * face: `2|F| − (|V| − 1) − (|E| − 1) = 2|E| − |F| − |V| − |E| + 2 = 2 − χ` ✓;
-# * edge: `|E| − (|V| − 1) − (|F| − 1) = 2 − χ` ✓;
-# * collocated vertex: `2|V| − 2(|V| − 1) = 2`, whatever the genus.
+# * face: $2|F| - (|V| - 1) - (|E| - 1) = 2|E| - |F| - |V| - |E| + 2 = 2 - \chi$ ✓;
+# * edge: $|E| - (|V| - 1) - (|F| - 1) = 2 - \chi$ ✓;
+# * collocated vertex: $2|V| - 2(|V| - 1) = 2$, whatever the genus.
 #
 # So mismatched potential sizes are not an accident of the face and edge
 # discretizations: on a sphere or a genus-2 surface they are *forced* if the
 # split is to be direct with the right harmonic dimension. Collocated
-# potentials on a field space of `2|V|` reals leave 2 dimensions over, which
+# potentials on a field space of $2|V|$ reals leave 2 dimensions over, which
 # is right only on the torus. Section 3 measures what the vertex side actually
 # does.
 
@@ -145,7 +145,7 @@ if DEMO:
 # %% [markdown]
 # The budget above is an identity of counting. That the operators of refimpl
 # have exactly those ranks is checked on a small genus-2 surface
-# (`families.genus2(0.2)`) with dense ranks: the face gradient `G` (P1) and
+# (`families.genus2(0.2)`) with dense ranks: the face gradient $G$ (P1) and
 # rotated CR gradient `J G_cr`, the DEC `d0` and `⋆1⁻¹ d1ᵀ`.
 #
 # Storage beyond the field itself: what each representation reads, besides
@@ -154,7 +154,7 @@ if DEMO:
 #
 # * face: a frame per face (`mesh.face_frames`, 6 per face) and, for
 #   transport and n-direction fields, the Levi-Civita angle per dual edge;
-# * edge: nothing (the signs of `d` follow from the vertex order; the stars
+# * edge: nothing (the signs of $d$ follow from the vertex order; the stars
 #   are ratios of lengths and areas);
 # * vertex: a frame per vertex, the rescaling `r_v` of Eq. 21, two angles per
 #   corner, the transport angle per edge, the curvature per face, the three
@@ -230,7 +230,7 @@ if DEMO:
 # The Conclusion says the face representation is discontinuous, the edge
 # representation only in its normal component, and the vertex representation
 # continuous. We sample one smooth tangent field on the unit sphere,
-# `u = ∇(xy + z²) + J∇(xz)` (surface gradients), into each representation the
+# $u = \nabla (xy + z^2) + J\nabla (xz)$ (surface gradients), into each representation the
 # way its chapter does it:
 #
 # * face: the field at each centroid, projected to the face plane;
@@ -250,9 +250,9 @@ if DEMO:
 # Theory: a piecewise-constant sample differs between neighbours by
 # `∇u · (c_t − c_t')`, O(h), in both components. Whitney fields have a
 # continuous tangential component by construction (the edge's line integral is
-# shared) and an O(h) normal jump. `Ψ` is continuous in the *simplicial*
+# shared) and an O(h) normal jump. $\Psi$ is continuous in the *simplicial*
 # connection of Part III §2.2 (chapter 03, errata E20), which differs from the
-# hinge map by the face curvature `K_t = O(h²)`: seen with the hinge, the
+# hinge map by the face curvature $K_t = O(h^2)$: seen with the hinge, the
 # vertex field's jump should be O(h²).
 
 # %%
@@ -423,10 +423,10 @@ if DEMO:
 #
 # ## 3. The Hodge decomposition side by side
 #
-# The same field `u = ∇f + J∇g` is split by the face-based mixed-element
+# The same field $u = \nabla f + J\nabla g$ is split by the face-based mixed-element
 # decomposition (Eq. 13–14, `refimpl.face.hodge_decomposition`) and by the DEC
 # decomposition of its de Rham 1-form (Eq. 19, `refimpl.edge.hodge_decomposition`).
-# The gradient part must converge to the analytic surface gradient `∇f`; we
+# The gradient part must converge to the analytic surface gradient $\nabla f$; we
 # measure the L2 distance by a degree-4 quadrature per face. Theory: both
 # gradient parts are gradients of P1 functions (for the edge side, Whitney
 # interpolation of an exact form `d0 α` *is* the piecewise-constant gradient of
@@ -491,7 +491,7 @@ if DEMO:
 # **Harmonic dimension.** On a closed surface of genus g both discretizations
 # must have a harmonic space of dimension exactly 2g. We count it as the
 # kernel of each vector Laplacian — face Eq. 15 (`de_rham_laplacian` with the
-# Eq. 7 mass), edge Eq. 17 (`M` with `⋆1`) — by shift-invert Lanczos, on the
+# Eq. 7 mass), edge Eq. 17 ($M$ with `⋆1`) — by shift-invert Lanczos, on the
 # shared genus-2 mesh `eight.off` and on tori of revolution at four
 # resolutions (2g = 2).
 #
@@ -575,13 +575,13 @@ if DEMO:
 # Gram matrix of the gradients, `−Im S` the pairing of gradients with rotated
 # gradients (a weak `curl ∘ grad`), which must vanish for an orthogonal split.
 # We report, with dense linear algebra on small irregular meshes (symmetric
-# generated meshes carry extra, symmetry-forced null vectors of `B`, so the
+# generated meshes carry extra, symmetry-forced null vectors of $B$, so the
 # torus and the genus-2 surface are jittered by 5 % of h): the
 # dimension of `Bᴴ u = 0` (the collocated "harmonic" space, 2·(|V| − rank B)
 # reals) on a sphere, a torus and a genus-2 surface, and on Delaunay spheres of
 # growing size the largest principal cosine between the gradient space and the
 # rotated-gradient space, together with the cosine for the smooth pair
-# `∇f, J∇g` of section 2 (non-symmetric `f = eˣ sin 2y`, `g = x cos 3z + y²`).
+# $\nabla f, J\nabla g$ of section 2 (non-symmetric `f = eˣ sin 2y`, `g = x cos 3z + y²`).
 # Face and edge have cosine 0 exactly (previous cell).
 
 # %%
@@ -661,9 +661,9 @@ if DEMO:
 # ## 4. Laplacian spectra side by side
 #
 # On the unit sphere the Hodge Laplacian on 1-forms (equivalently on vector
-# fields, `∫ div² + curl²`) has eigenvalues `l(l+1)`, `l ≥ 1`, real
+# fields, `∫ div² + curl²`) has eigenvalues `l(l+1)`, $l \geq  1$, real
 # multiplicity `2(2l+1)`; the Bochner Laplacian `∇*∇` has `l(l+1) − 1`
-# (Weitzenböck, `K = 1`), complex multiplicity `2l+1`. The representations
+# (Weitzenböck, $K = 1$), complex multiplicity `2l+1`. The representations
 # give, on the same icospheres:
 #
 # * face: the de Rham Laplacian of Eq. 15 with the Eq. 7 mass (it approximates
@@ -730,7 +730,7 @@ if DEMO:
 # dual-edge weights, Part I §6) and `refimpl.vertex.smoothest_field` (the
 # eigenproblem of Part III §4.3 with the Bochner Laplacian of the 4th power
 # bundle) minimize a quadratic energy of the 4th power of the field; on the
-# unit sphere both eigenvalues should tend to `n = 4` (DESIGN.md). We fit the
+# unit sphere both eigenvalues should tend to $n = 4$ (DESIGN.md). We fit the
 # rate on icospheres 2–5 (on icosphere(1) the face eigenvalue, 4.018, is
 # pre-asymptotic: it is closer to 4 than on icosphere(2)), then run both on `eight.off` (χ = −2) and compare the
 # eigenvalue, the singularities (indices per vertex for the face field, per
@@ -839,7 +839,7 @@ if DEMO:
 # are the point on this shared 2-core machine), same task for each
 # representation: assemble its vector Laplacian and mass from a fresh mesh
 # (no cached geometry), then factor and solve one screened Poisson problem
-# `(L + M) x = M b` by sparse Cholesky (`refimpl.linalg.spd_solve`), and for
+# $(L + M) x = M b$ by sparse Cholesky (`refimpl.linalg.spd_solve`), and for
 # face and edge one full Hodge decomposition. Best of 3, back to back in this
 # process; the load average is printed with the table.
 
