@@ -531,10 +531,10 @@ if DEMO:
         acc -= np.einsum("vi,vi->v", acc, n)[:, None] * n
         return acc
 
-    def streamlines(m, fields, titles, name, marks=None, strokes=()):
+    def streamlines(m, fields, titles, name, marks=None, strokes=(), camera=None):
         """Draw 1-forms as fields (Whitney, averaged at vertices) by LIC: refimpl.plotting."""
         return plotting.draw_fields(m, [vertex_field(m, c_) for c_ in fields], titles, name,
-                                    singularities=marks, strokes=strokes)
+                                    singularities=marks, strokes=strokes, camera=camera)
 
     H8 = E.harmonic_basis(eight)
     streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
@@ -714,6 +714,12 @@ if DEMO:
                          ("angle pi/4", "angle", {"beta": np.pi / 4}),
                          ("angle down", "angle", {"beta": beta_down}), ("free", "free", {})):
         runs[name] = E.design(camel, s=sc, boundary=bc, kind="barycentric", **kw)
+    # seen from the side of the source, head up (+z), so that the source is in view
+    c0_ = 0.5 * (camel.V.max(axis=0) + camel.V.min(axis=0))
+    d_ = camel.V[mid] - c0_
+    d_[2] = 0.0
+    d_ /= np.linalg.norm(d_)
+    camel_view = [tuple(c0_ + 2.6 * np.ptp(camel.V, axis=0).max() * d_), tuple(c0_), (0.0, 0.0, 1.0)]
     # the angle the Whitney field makes at each boundary-edge midpoint, against β (mod π)
     kk = np.argmax(camel.face_edges[bf_c] == be_c[:, None], axis=1)
     Bm = np.full((len(be_c), 3), 0.5)
@@ -727,7 +733,8 @@ if DEMO:
     streamlines(camel, [r.c for r in runs.values()],
                                  ["tangential", "normal", "fixed angle pi/4",
                                   "fixed angle, leave downwards", "free"],
-                                 "02_boundary_camelhead.png", marks=plotting.singularities_at(camel, {mid: 1}))
+                                 "02_boundary_camelhead.png", marks=plotting.singularities_at(camel, {mid: 1}),
+                camera=camel_view)
 
 # %% [markdown]
 # ### 8.1 The free boundary condition (§4.4, Fig. 9)

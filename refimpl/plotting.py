@@ -180,6 +180,17 @@ def _comb(vectors: np.ndarray, normals: np.ndarray, n: int, edges: np.ndarray) -
     return out
 
 
+def _align_corners(vec: np.ndarray, normals: np.ndarray, F: np.ndarray, n: int):
+    """Per-corner copies (3|F|, 3) of vertex directions, each face's corners on one branch."""
+    cv, cn = vec[F], normals[F]                                    # (nF, 3, 3)
+    perp = np.cross(cn, cv)
+    ang = 2 * np.pi * np.arange(n) / n
+    cand = np.cos(ang)[None, None, :, None] * cv[:, :, None, :] + np.sin(ang)[None, None, :, None] * perp[:, :, None, :]
+    best = np.argmax(np.einsum("fkjc,fc->fkj", cand, cv[:, 0]), axis=2)   # closest to corner 0
+    out = np.take_along_axis(cand, best[:, :, None, None], axis=2)[:, :, 0]
+    return out.reshape(-1, 3), cn.reshape(-1, 3)
+
+
 def _lic_image(surf, vec_name: str, camera, size, color_rgb, scalars=None, cmap=None, clim=None,
                extras=()) -> np.ndarray:
     import pyvista as pv
@@ -335,6 +346,16 @@ def render_field(mesh, field=None, *, n: int = 1, singularities=None, strokes=()
     else:
         graph = np.asarray(mesh.edges)
     vec = _comb(vec, normals, n, graph)
+    if not per_face and n > 1:
+        # An n-field has no consistent sign along the combing cut, and interpolating opposite
+        # vectors inside a face would draw the cut. Each face gets its own copy of its corners,
+        # with the directions of corners 1 and 2 chosen next to that of corner 0.
+        vec, normals = _align_corners(vec, normals, F, n)
+        surf = pv.PolyData(V[F].reshape(-1, 3), _faces_pv(np.arange(3 * nF).reshape(-1, 3)))
+        if kind == "point":
+            surf.point_data["scalar"] = np.asarray(scalars, dtype=float)[F].reshape(-1)
+        elif kind == "cell":
+            surf.cell_data["scalar"] = np.asarray(scalars, dtype=float)
     perp = np.cross(normals, vec)
     n_lines = 1 if n <= 2 else (n // 2 if n % 2 == 0 else n)
     imgs = []
@@ -342,7 +363,7 @@ def render_field(mesh, field=None, *, n: int = 1, singularities=None, strokes=()
         a = np.pi * j / n_lines
         w = np.cos(a) * vec + np.sin(a) * perp
         if per_face:
-            w = np.repeat(w, 3, axis=0)
+            w = np.repeat(w, 3, axis=0)      # constant on each face's own three corners
         surf.point_data["v"] = w
         imgs.append(_lic_image(surf, "v", camera, size, matplotlib.colors.to_rgb(color),
                                scalars=kind, cmap=cm, clim=clim, extras=extras))
