@@ -1082,7 +1082,7 @@ def log(msg: str) -> None:
     print(msg, flush=True)
 
 
-def source_digest(*extra: str) -> str:
+def source_digest(*extra: str, skip: tuple[str, ...] = ()) -> str:
     """Hash of everything an executed chapter or the verification run can depend on here.
 
     The Python sources of ``refimpl/`` and ``verification/``, ``pyproject.toml``, the
@@ -1094,6 +1094,8 @@ def source_digest(*extra: str) -> str:
     h = hashlib.sha256()
     for d in ("refimpl", "verification"):
         for f in sorted((ROOT / d).rglob("*.py")):
+            if f.relative_to(ROOT).as_posix() in skip:
+                continue
             h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
     h.update((ROOT / "pyproject.toml").read_bytes() if (ROOT / "pyproject.toml").is_file() else b"")
     h.update(sys.version.encode())
@@ -1129,7 +1131,9 @@ class Cache:
         (d / f"{ch.name}-{source_digest(ch.text)}.json").write_text(json.dumps(result), encoding="utf-8")
 
     def verification_dir(self, args: list[str]) -> Path | None:
-        return None if self.root is None else self.root / "verification" / source_digest(*args)
+        # The suite never draws: a change of the figures module keeps its report.
+        return None if self.root is None else self.root / "verification" / source_digest(
+            *args, skip=("refimpl/plotting.py",))
 
 
 def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, verify_args: list[str],
