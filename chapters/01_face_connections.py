@@ -67,7 +67,7 @@ if DEMO:
 #
 # A face field lives on faces, so the natural "edges" between its values are
 # the **dual edges**: one per interior primal edge, joining the two faces that
-# share it. refimpl orients the dual edge of the canonical edge `e = (i, j)`
+# share it. refimpl orients the dual edge of the canonical edge $e = (i, j)$
 # (`i < j`) from its left face `L = edge_faces[e, 0]` (the face that runs
 # `i → j`) to its right face `R = edge_faces[e, 1]`. A dual-edge array has one
 # entry per interior edge, in canonical edge order (`face.interior_edges(mesh)`
@@ -77,8 +77,8 @@ if DEMO:
 # one about the common edge until it lies in the plane of the other (the
 # *hinge map*). In the flattened pair, "the same vector" in both triangles
 # simply means the same arrow, translated. Rotating about the edge keeps the
-# edge direction `t` fixed, so the angle a vector makes with `t` is what is
-# preserved. If `θ_L`, `θ_R` are the angles of `t` in the two face frames, the
+# edge direction $t$ fixed, so the angle a vector makes with $t$ is what is
+# preserved. If $\theta _L$, $\theta _R$ are the angles of $t$ in the two face frames, the
 # complex coordinates are related by
 #
 # $$ z_R = e^{\,i\rho_e} z_L, \qquad \rho_e = \theta_R - \theta_L , $$
@@ -104,9 +104,10 @@ if DEMO:
 #
 # ```fig 4
 # note: a folded hinge; unfold, translate, rotate by φ, fold back — compared with exp(i(ρ+φ)) z
+# image: 01b_fig4_transport.png
 # ```
 #
-# Take a folded pair of triangles, a vector `u` in `L` and an extra rotation
+# Take a folded pair of triangles, a vector `u` in $L$ and an extra rotation
 # `φ = 0.5`. We perform the four steps of the notes' Fig. 4 with explicit 3-D
 # rotations and compare the result with the one-line complex formula.
 
@@ -146,11 +147,13 @@ if DEMO:
     assert abs(z_steps - z_formula) < 1e-12
 
 # %% [markdown]
-# The same four panels, drawn (pyvista, off screen; the pictures go to the
-# folder `REFIMPL_FIGURES`, default `./figures`).
+# The same four panels, drawn. Here a single vector is the point, so it is an
+# arrow (`refimpl.plotting` sets up the off-screen renderer; the pictures go to
+# the folder `REFIMPL_FIGURES`, default `./figures`).
 
 # %%
 if DEMO:
+    from refimpl import plotting  # noqa: F401  (off-screen EGL rendering, before pyvista starts VTK)
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -161,7 +164,7 @@ if DEMO:
         return pv.PolyData(np.asarray(points, float), np.array([3, 0, 1, 2]))
 
     def arrow(start, vec, color, p):
-        p.add_mesh(pv.Arrow(start, vec, scale=float(np.linalg.norm(vec)), tip_length=0.25,
+        p.add_mesh(pv.Arrow(start=start, direction=vec, scale=float(np.linalg.norm(vec)), tip_length=0.25,
                             shaft_radius=0.03, tip_radius=0.07), color=color)
 
     cL = V2[[0, 1, 2]].mean(0)
@@ -182,18 +185,17 @@ if DEMO:
         p.camera_position = [(0.5, -2.2, 1.8), (0.5, 0.1, 0.1), (0, 0, 1)]
     p.screenshot(str(FIG / "01b_fig4_transport.png"))
     p.close()
-    print("wrote", FIG / "01b_fig4_transport.png")
 
 # %% [markdown]
 # ## 2. Holonomy around a vertex is its angle defect
 #
 # Walk counter-clockwise (seen from outside) once around the faces of a vertex
-# `v`. Each dual edge crossed contributes `±ρ_e`: the loop around `v` crosses
-# the dual edge of `e = (i, j)` from `R` to `L` when `v = i` and from `L` to
-# `R` when `v = j`, so the total rotation is `(d0ᵀ ρ)_v` with the DEC incidence
-# `d0` (`+1` at `j`, `−1` at `i`) restricted to interior edges
+# $v$. Each dual edge crossed contributes `±ρ_e`: the loop around $v$ crosses
+# the dual edge of $e = (i, j)$ from $R$ to $L$ when $v = i$ and from $L$ to
+# $R$ when $v = j$, so the total rotation is $(d0^\top  \rho )_v$ with the DEC incidence
+# `d0` (`+1` at $j$, `−1` at $i$) restricted to interior edges
 # (`face.vertex_incidence`). A vector keeps its angle to each edge it crosses;
-# after the full turn the edge directions have swept `Σθ` instead of `2π`, so
+# after the full turn the edge directions have swept `Σθ` instead of $2\pi$, so
 # the vector comes back turned by the angle defect `κ_v = 2π − Σθ` (notes
 # Part I §6, "Discrete holonomy"; Introduction §3.4 "Curvature of connection").
 # The identity holds modulo 2π, to round-off:
@@ -217,12 +219,15 @@ if DEMO:
         res = np.abs(face.holonomy_residual(m)[inner]).max()
         lift = np.rint((H[inner] - m.angle_defects[inner]) / (2 * np.pi)).astype(int).sum()
         print(f"{name:22s} {m.n_faces:6d} {m.euler_characteristic:4d} {res:20.2e} {lift:17d}")
+        assert res < 1e-12                          # holonomy = angle defect mod 2π, to round-off
+        if m.n_boundary_loops == 0:
+            assert lift == -m.euler_characteristic  # Gauss–Bonnet read off the connection (below)
 
 # %% [markdown]
 # *Gauss–Bonnet from holonomy.* On a closed mesh every dual edge enters the
 # loops of its two endpoints with opposite signs, so `Σ_v H_v = 0` exactly for
-# the raw sums of wrapped angles. Writing `H_v = κ_v + 2π m_v` with integers
-# `m_v` then gives `Σ κ_v = −2π Σ m_v`: the last column is `−χ` on every closed
+# the raw sums of wrapped angles. Writing $H_v = \kappa _v + 2\pi  m_v$ with integers
+# `m_v` then gives `Σ κ_v = −2π Σ m_v`: the last column is $-\chi$ on every closed
 # mesh above, which is the discrete Gauss–Bonnet theorem read off the
 # connection. (With boundary the fans of boundary vertices are open; refimpl
 # reports no holonomy there — `NaN` — and the column is meaningless.)
@@ -241,6 +246,7 @@ if DEMO and have('spot.obj', section='§2 the holonomy loop on spot'):
     z = face.transport_path(spot, loop, 1.0 + 0j)
     print(f"vertex {v0}: valence {len(ring)}, angle defect {spot.angle_defects[v0]:+.4f} rad, "
           f"turn after the loop {np.angle(z[-1]):+.4f} rad")
+    assert abs(np.angle(z[-1] * np.exp(-1j * spot.angle_defects[v0]))) < 1e-12
     vecs = np.zeros((spot.n_faces, 3))
     zz = np.zeros(spot.n_faces, complex)
     zz[ring] = z[:-1]
@@ -262,14 +268,14 @@ if DEMO and have('spot.obj', section='§2 the holonomy loop on spot'):
 # %% [markdown]
 # ## 3. Non-contractible loops: tree–cotree generators
 #
-# On a surface of genus `g` the vertex loops do not span all dual cycles.
+# On a surface of genus $g$ the vertex loops do not span all dual cycles.
 # `face.dual_generators` builds the missing ones by the tree–cotree
 # construction: a spanning tree `T*` of the dual graph (breadth-first, scipy
-# csgraph), then a spanning tree `T` of the primal edges not crossed by `T*`
+# csgraph), then a spanning tree $T$ of the primal edges not crossed by `T*`
 # (all boundary vertices merged into one node); each interior edge in neither
 # tree closes one dual cycle, whose tree part is recovered by one sparse
 # triangular solve with the tree incidence. Counts: `2g` on closed surfaces,
-# `2g + b − 1` with `b` boundary loops (the extra `b − 1` go around holes).
+# `2g + b − 1` with $b$ boundary loops (the extra `b − 1` go around holes).
 # The holonomy around a generator depends on the geometry, not only on the
 # topology; it is what a global field has to respect.
 
@@ -280,20 +286,21 @@ if DEMO:
         g = face.dual_generators(m)
         h = face.wrap_angle(face.cycle_holonomy(m, g))
         print(f"{name:22s} {m.genus:2d} {m.n_boundary_loops:2d} {g.cycles.shape[1]:5d}  {np.round(h, 3)}")
+        assert g.cycles.shape[1] == 2 * m.genus + max(m.n_boundary_loops - 1, 0)
 
 # %% [markdown]
 # ## 4. n-direction fields and polyvectors
 #
 # An **n-RoSy** is a set of `n` vectors `z, z e^{2πi/n}, …` per face (notes
 # Part I §5). refimpl stores a representative `z` (as a world vector) and
-# computes with the **power representation** `w = z^n`, which is the same for
+# computes with the **power representation** $w = z^n$, which is the same for
 # all `n` representatives; transport multiplies `w` by `e^{inρ}`
 # (`face.to_power`, `face.from_power`, `face.rosy_vectors`). An **n-polyvector**
 # (Diamanti et al. 2014) is any `n` vectors per face, stored as the
 # coefficients of the monic polynomial with those roots; an n-RoSy is the
 # polyvector `x^n − w`. Transport multiplies the coefficient of `x^k` by
-# `e^{i(n−k)ρ}` (every root turns by `ρ`). The **matching** across a dual edge
-# says which vector of `L` goes to which vector of `R` after transport
+# `e^{i(n−k)ρ}` (every root turns by $\rho$). The **matching** across a dual edge
+# says which vector of $L$ goes to which vector of $R$ after transport
 # (`face.rosy_matching`: a shift by `−m`; `face.polyvector_matching`: the best
 # permutation).
 
@@ -304,30 +311,32 @@ if DEMO:
     c = face.rosy_to_polyvector(m, u, 4)
     roots = face.polyvector_roots(c)
     z = face.to_complex(m, u)
-    print("roots of x^4 − z^4 = the four cross vectors:",
-          np.allclose(np.sort_complex(np.round(roots[0], 10)),
-                      np.sort_complex(np.round(z[0] * 1j ** np.arange(4), 10))))
+    same_roots = np.allclose(np.sort_complex(np.round(roots[0], 10)),
+                             np.sort_complex(np.round(z[0] * 1j ** np.arange(4), 10)))
+    print("roots of x^4 − z^4 = the four cross vectors:", same_roots)
+    assert same_roots
     match = face.rosy_matching(m, u, 4)
     perm = face.polyvector_matching(m, z[:, None] * 1j ** np.arange(4))
     print("matchings m in {0..3}:", np.bincount(match, minlength=4),
           " polyvector matching = shift by −m:", np.array_equal(perm, (np.arange(4) - match[:, None]) % 4))
+    assert np.array_equal(perm, (np.arange(4) - match[:, None]) % 4)
 
 # %% [markdown]
 # ## 5. Singularity index and Poincaré–Hopf
 #
 # Compare the field with its own transport across each dual edge: the
 # **deviation** `δ_e = wrap(arg w_R − arg w_L − nρ_e)` is `n` times the angle
-# from the transported vector to the nearest representative in `R`. Around an
+# from the transported vector to the nearest representative in $R$. Around an
 # interior vertex the deviations and the holonomy add up to a whole number of
 # turns of `w`:
 #
 # $$ \operatorname{ind}_v = \frac{(d_0^T\delta)_v + n\,\kappa_v}{2\pi n} \in \tfrac1n\mathbb Z $$
 #
 # (`face.singularity_index`, returned as `fractions.Fraction`; positive means
-# the field turns counter-clockwise as one walks counter-clockwise around `v`:
+# the field turns counter-clockwise as one walks counter-clockwise around $v$:
 # a source or a vortex has index `+1`). Since `Σ_v (d0ᵀδ)_v = 0` and
 # `Σ κ_v = 2πχ`, the indices of **any** non-vanishing field on a closed mesh
-# add up to `χ` — the discrete Poincaré–Hopf theorem holds exactly, not
+# add up to $\chi$ — the discrete Poincaré–Hopf theorem holds exactly, not
 # approximately.
 #
 # *Boundary convention.* A boundary vertex has an open fan and no index
@@ -335,15 +344,15 @@ if DEMO:
 # gives `Σ_{interior} ind_v = χ − W`, where
 # `W = Σ_{v ∈ ∂} ((d0ᵀδ)_v + nκ_v)/(2πn)` (`face.boundary_winding`) measures
 # how the boundary turns relative to the field (a constant field on a disk:
-# `W = 1`).
+# $W = 1$).
 
 # %% [markdown]
 # ## 6. The smoothest n-direction field
 #
 # Following Knöppel et al. 2013 (face version), the smoothest field minimizes
-# `Σ_e w_e |w_R − e^{inρ_e} w_L|²` over power fields of unit `L²` norm
+# `Σ_e w_e |w_R − e^{inρ_e} w_L|²` over power fields of unit $L^2$ norm
 # (`Σ_t |t| |w_t|² = 1`, the mass of Eq. 7): the eigenvector of the smallest
-# eigenvalue of `A w = λ M w` (`face.nfield_energy`, `face.smoothest_field`).
+# eigenvalue of $A w = \lambda  M w$ (`face.nfield_energy`, `face.smoothest_field`).
 # The weights decide what continuous energy this approximates. With values
 # sampled at circumcentres, a difference across a dual edge of length `|e*|`
 # is a derivative times `|e*|`, and the diamond of `e` and `e*` has area
@@ -353,16 +362,16 @@ if DEMO:
 # edges, where refimpl raises and the caller may fall back to `weights="uniform"`).
 #
 # On the unit sphere the continuous problem is the Bochner Laplacian of the
-# n-th power bundle, `λ = l(l+1) − n²` for `l ≥ n` with multiplicity `2l+1`:
+# n-th power bundle, $\lambda  = l(l+1) - n^2$ for $l \geq  n$ with multiplicity `2l+1`:
 # the first cluster is `n` (2n+1 values), the next `3n + 2` (2n+3 values).
 # Measured on icospheres (the eigen-solver is guarded by a Sylvester inertia
 # count, `face.nfield_spectrum`):
 
 # %%
 if DEMO:
-    levels = (1, 2, 3, 4)
+    levels = (2, 3, 4, 5)
     print(f"{'n':>2s} {'level':>5s} {'nF':>6s} {'lambda_min':>11s} {'err(n)':>9s} {'err(3n+2)':>10s}")
-    rates = {}
+    rates, series = {}, {}
     for n in (1, 2, 4):
         hs, e1, e2 = [], [], []
         for L in levels:
@@ -374,42 +383,29 @@ if DEMO:
             print(f"{n:2d} {L:5d} {m.n_faces:6d} {lam[0]:11.6f} {e1[-1]:9.2e} {e2[-1]:10.2e}")
         fit = lambda e: np.polyfit(np.log(hs), np.log(e), 1)[0]  # noqa: E731
         rates[n] = (fit(e1), fit(e2))
+        series[f"n = {n}: λ → {n}"] = (e1, 2)
+        series[f"n = {n}: λ → {3 * n + 2}"] = (e2, 2)
     for n, (r1, r2) in rates.items():
         print(f"n = {n}: fitted rate of the cluster means: {r1:.2f} (-> n), {r2:.2f} (-> 3n+2)")
+        assert abs(r1 - 2) < 0.15 and abs(r2 - 2) < 0.15, (n, r1, r2)
+    plotting.convergence_plot(hs, series, "01b_nfield_spectrum.png", ylabel="relative error of the cluster mean",
+                              title="Smoothest n-direction fields: face-based spectrum on icospheres")
 
 # %% [markdown]
-# Second order in `h` for both clusters (the verification study
-# `face.nfield_sphere_spectrum` fits levels 2–5; on icosphere(1) the `3n+2`
-# cluster of `n = 4` is still pre-asymptotic).
+# Second order in `h` for both clusters (levels 2–5, as the verification study
+# `face.nfield_sphere_spectrum`; on icosphere(1) the `3n+2` cluster of $n = 4$
+# is still pre-asymptotic).
 #
-# Here is the smoothest cross field (n = 4) on `eight.off` (genus 2), with its
-# singular vertices: index `+1/4` in red, `−1/4` in blue.
+# Here is the smoothest cross field (n = 4) on `eight.off` (genus 2), drawn by
+# line integral convolution of its four directions, with its singular
+# vertices coloured by index (the palette of every figure of the book).
 
 # %%
-if DEMO and have('eight.off', section='§6 the smoothest cross field on eight.off'):
-    def draw_rosy(m, u, n, idx, path, every=2, title=""):
-        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
-        surf = pv.PolyData(np.array(m.V), faces_pv)
-        pick = np.arange(0, m.n_faces, every)
-        cen = m.V[m.F].mean(axis=1)[pick]
-        p = pv.Plotter(off_screen=True, window_size=(640, 480))
-        p.add_mesh(surf, color="white")
-        vecs = face.rosy_vectors(m, u, n)[pick]
-        for k in range(n):
-            pts = pv.PolyData(cen)
-            pts["v"] = vecs[:, k]
-            p.add_mesh(pts.glyph(orient="v", scale=False, factor=0.6 * m.mean_edge_length), color="dimgray")
-        ind = np.array([float(x) for x in idx])
-        for sgn, col in ((1, "crimson"), (-1, "royalblue")):
-            sel = np.flatnonzero(np.sign(ind) == sgn)
-            if len(sel):
-                p.add_mesh(pv.PolyData(np.array(m.V[sel])), color=col, point_size=14,
-                           render_points_as_spheres=True)
-        view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(m.V), axis=0)))]
-        p.camera_position = view
-        p.add_text(title, font_size=10)
-        p.screenshot(str(path))
-        p.close()
+if DEMO:
+    def draw_rosy(m, u, n, idx, name, title=""):
+        marks = plotting.singularities_at(m, {v: x for v, x in enumerate(idx) if x != 0}, on="vertex")
+        return plotting.draw_fields(m, [face.rosy_vectors(m, u, n)[:, 0]], [title], name, n=n,
+                                    singularities=marks, panel_px=(560, 480))
 
     eight = meshes["eight.off"]
     u8, lam8 = face.smoothest_field(eight, 4)
@@ -417,30 +413,31 @@ if DEMO and have('eight.off', section='§6 the smoothest cross field on eight.of
     vals, counts = np.unique(np.array([str(x) for x in idx8 if x != 0]), return_counts=True)
     print(f"eight.off: lambda = {lam8:.5f}; singular vertices: {dict(zip(vals, counts.tolist()))}; "
           f"sum = {sum(idx8, Fraction(0))} = chi = {eight.euler_characteristic}")
-    draw_rosy(eight, u8, 4, idx8, FIG / "01b_smoothest_cross_eight.png", title="smoothest 4-RoSy")
+    assert sum(idx8, Fraction(0)) == eight.euler_characteristic and lam8 > 0
+    draw_rosy(eight, u8, 4, idx8, "01b_smoothest_cross_eight.png", title="smoothest 4-RoSy")
 
 # %% [markdown]
 # ## 7. Prescribed singularities: trivial connections
 #
 # Crane et al. 2010 turn the question around: choose the singularities, then
 # find the connection in which the wanted field is parallel. Adjust the
-# Levi-Civita connection by one angle `φ_e` per dual edge so that
+# Levi-Civita connection by one angle $\varphi _e$ per dual edge so that
 #
-# * around every interior vertex the adjusted holonomy is `2π k_v`
-#   (`(d0ᵀφ)_v = 2πk_v − κ_v`, with the prescribed index `k_v`, 0 elsewhere),
+# * around every interior vertex the adjusted holonomy is $2\pi  k_v$
+#   ($(d0^\top \varphi )_v = 2\pi k_v - \kappa _v$, with the prescribed index `k_v`, 0 elsewhere),
 # * around every generator the holonomy is a prescribed value (default 0)
-#   modulo `2π/n`,
+#   modulo $2\pi /n$,
 #
-# and take the smallest such `φ`. refimpl minimizes the plain ℓ2 norm `Σ φ_e²`
+# and take the smallest such $\varphi$. refimpl minimizes the plain ℓ2 norm `Σ φ_e²`
 # of Crane et al. 2010 (optionally `Σ φ_e²/w_e`, `norm="dec"`), which is one
-# sparse solve with `A Aᵀ` for the stacked constraints `A`. The constraint
+# sparse solve with `A Aᵀ` for the stacked constraints $A$. The constraint
 # kernel consists exactly of the exact dual 1-forms, so the minimizer is
-# co-closed (`Dᵀφ = 0`, a test checks it). On a closed mesh the vertex rows
+# co-closed ($D^\top \varphi  = 0$, a test checks it). On a closed mesh the vertex rows
 # add up to `Σ_v (2πk_v − κ_v) = 2π(Σk_v − χ)`: solvable only if the indices
-# sum to `χ`, and `face.trivial_connection` raises `IndexSumError` otherwise.
-# Transporting one vector along a dual spanning tree with `ρ + φ` gives the
+# sum to $\chi$, and `face.trivial_connection` raises `IndexSumError` otherwise.
+# Transporting one vector along a dual spanning tree with $\rho  + \varphi$ gives the
 # field; its measured indices equal the prescribed ones whenever
-# `|nφ_e| < π` everywhere (otherwise refimpl raises
+# $|n\varphi _e| < \pi$ everywhere (otherwise refimpl raises
 # `UnrepresentableSingularityError`: a face field cannot turn by more than π
 # per dual edge, e.g. index 3/4 of a cross field at a valence-5 vertex).
 
@@ -459,7 +456,9 @@ if DEMO and have('eight.off', section='§7 trivial connection on eight.off'):
     print("prescribed == measured:", {v: got[v] for v in sing} == sing,
           "| other singular vertices:", int(sum(1 for v, x in enumerate(got) if x != 0 and v not in sing)),
           f"| ||phi||_2 = {np.linalg.norm(adj):.4f}, max|4 phi| = {np.abs(4 * adj).max():.3f} rad")
-    draw_rosy(eight, field, 4, got, FIG / "01b_trivial_cross_eight.png", title="trivial connection, 10 chosen singularities")
+    assert {v: got[v] for v in sing} == sing and sum(1 for v, x in enumerate(got) if x != 0 and v not in sing) == 0
+    assert np.abs(4 * adj).max() < np.pi        # representable: the field turns by < π per dual edge
+    draw_rosy(eight, field, 4, got, "01b_trivial_cross_eight.png", title="trivial connection, 10 chosen singularities")
 
 # %% [markdown]
 # ## 8. The Poincaré–Hopf table, live
@@ -535,13 +534,16 @@ if DEMO:
         print(f"{name:22s} {m.euler_characteristic:4d} {int(np.count_nonzero(ours)):6d} "
               f"{str(np.array_equal(ours != 0, lib != 0)):>9s} {str(bool(np.all((ours - lib) % 4 == 0))):>12s} "
               f"{str(sorted(set(lib.tolist()))):>12s} {lib.sum() / 4:10.2f} {ours.sum() / 4:11.2f}")
+        # the finding below: same singular set and index mod 1, but libigl's values are mod 4
+        assert np.array_equal(ours != 0, lib != 0) and np.all((ours - lib) % 4 == 0)
+        assert ours.sum() / 4 == m.euler_characteristic and lib.min() >= 0 and lib.sum() / 4 != m.euler_characteristic
 
 # %% [markdown]
 # **Finding.** On these smooth cross fields libigl finds exactly our singular
 # vertices and the same index modulo 1, but reports it modulo 4: its
 # `singularityIndex` takes values in {0, 1, 2, 3} (quarter turns), so a
 # `−1/4` singularity reads `3` (= +3/4) and a `−1/2` reads `2`. The sign and
-# the integer part are lost, and the sum over the mesh is not `χ` (last two
+# the integer part are lost, and the sum over the mesh is not $\chi$ (last two
 # columns). No convention mapping can repair this in an adapter (index `+3/4`
 # and `−1/4` give the same output), so the suite's libigl adapter exposes the
 # operator only as the subject `verification.adapters.libigl_adapter:cross_field_subject`;
@@ -567,7 +569,7 @@ if DEMO:
 #   ~4e-15 rad on every shared mesh (§2); prescribed singularities are met
 #   exactly by one sparse solve (§7).
 # * *Requires a choice of frame per triangle* — the connection angles depend
-#   on it (a test relabels the corners of every face and sees `ρ` change),
+#   on it (a test relabels the corners of every face and sees $\rho$ change),
 #   holonomies and indices do not.
 # * *No vector at vertices and edges* — all curvature sits at the vertices, so
 #   singularities can only be located at vertices, and an index needs the

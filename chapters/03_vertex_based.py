@@ -16,7 +16,7 @@
 #
 # 1. a tangent plane per vertex, obtained by flattening its fan of triangles
 #    with the angle rescaling of Eq. 21;
-# 2. a discrete connection between those planes (the transports `ρ_ij` of
+# 2. a discrete connection between those planes (the transports $\rho _{ij}$ of
 #    §2.2, Eq. 25) and its curvature per face;
 # 3. the basis `Ψ_i` of §2.3, its covariant derivative (§3.1) — derived here in
 #    sympy from the definition and compared with the closed form printed in the
@@ -74,18 +74,18 @@ if DEMO:
 # %% [markdown]
 # ## 1. A tangent plane per vertex (Eq. 21)
 #
-# Around an interior vertex `v` the corner angles add up to `2π − κ_v`, where
-# `κ_v` is the angle defect. Multiplying each of them by
+# Around an interior vertex $v$ the corner angles add up to $2\pi  - \kappa _v$, where
+# $\kappa _v$ is the angle defect. Multiplying each of them by
 # `r_v = 2π / Σ α` makes the fan close up exactly once: we get a flat chart of
-# the one-ring in which every edge leaving `v` is a straight ray at a *polar
-# angle* `θ_vw`. Polar angle 0 is the ray to the first neighbour of the
+# the one-ring in which every edge leaving $v$ is a straight ray at a *polar
+# angle* $\theta _{vw}$. Polar angle 0 is the ray to the first neighbour of the
 # one-ring (the same edge that fixes `e1` of `mesh.vertex_frames`), and angles
-# grow counter-clockwise seen from outside. A tangent vector at `v` is then one
+# grow counter-clockwise seen from outside. A tangent vector at $v$ is then one
 # complex number whose argument is measured in that chart.
 #
-# *Boundary vertices* keep `r_v = 1`. Stretching their fan to a half-plane
+# *Boundary vertices* keep $r_v = 1$. Stretching their fan to a half-plane
 # would disguise the turning of the boundary as curvature of the surface; with
-# `r_v = 1` a flat disk carries a flat connection and a constant field has zero
+# $r_v = 1$ a flat disk carries a flat connection and a constant field has zero
 # energy.
 #
 # ```eq 21
@@ -106,11 +106,11 @@ if DEMO:
 # %% [markdown]
 # ## 2. Transport along edges and curvature per face (§2.2, Eq. 25)
 #
-# A vector at `i` that makes the angle `β` with the edge `i → j` should arrive
-# at `j` making the same angle with that edge, which at `j` points in the
-# direction `θ_ji + π`. In coordinates:
+# A vector at $i$ that makes the angle $\beta$ with the edge `i → j` should arrive
+# at $j$ making the same angle with that edge, which at $j$ points in the
+# direction $\theta _{ji} + \pi$. In coordinates:
 #
-# `z_j = exp(i ρ_ij) z_i`,  `ρ_ij = θ_ji + π − θ_ij`,  `ρ_ji = −ρ_ij`.
+# `z_j = exp(i ρ_ij) z_i`,  $\rho _{ij} = \theta _{ji} + \pi  - \theta _{ij}$,  $\rho _{ji} = -\rho _{ij}$.
 #
 # Around a counter-clockwise face `(i, j, k)` the three transports compose to
 # `exp(i(ρ_ij + ρ_jk + ρ_ki))`. The sum telescopes to `4π + Σ_v (r_v − 1) α_v`
@@ -121,10 +121,10 @@ if DEMO:
 #
 # which hands each vertex's defect to its faces in proportion to their corner
 # angles. Summed over the mesh it gives `Σ_v κ_v` over interior vertices:
-# `2πχ` on a closed surface (Gauss–Bonnet), and `2πχ` minus the boundary's
+# $2\pi \chi$ on a closed surface (Gauss–Bonnet), and $2\pi \chi$ minus the boundary's
 # turning `Σ(π − Σα)` with boundary. Note that only the *holonomy*
 # `exp(i(ρ_ij + ρ_jk + ρ_ki))` is defined by the transports; reading it as an
-# angle in `(−π, π]` recovers `K_t` only while `|K_t| < π`, which is why the
+# angle in `(−π, π]` recovers `K_t` only while $|K_t| < \pi$, which is why the
 # code uses the lift. For n-direction fields in the power representation
 # (`z ↦ z^n`) every angle is multiplied by `n`: transport `exp(i n ρ_ij)`,
 # curvature `n K_t`.
@@ -142,19 +142,23 @@ if DEMO:
         gap = np.abs(vertex.wrap_angle(rho.sum(axis=1) - K)).max()
         print(f"{name:13s} Σ K_t / 2π = {K.sum() / (2 * np.pi):+.12f}  (χ = {mesh.euler_characteristic})",
               f"  max |holonomy − K_t| = {gap:.1e}")
+        assert gap < 1e-12                    # the lift K_t is the holonomy of the face
+        # Gauss–Bonnet: 2πχ when closed; the flat disk has no interior curvature at all
+        want = mesh.euler_characteristic if mesh.n_boundary_loops == 0 else 0.0
+        assert abs(K.sum() / (2 * np.pi) - want) < 1e-10
 
 # %% [markdown]
 # ### Face frames and the connection inside a face
 #
 # §2.2 lets each face carry its own frame and a connection 1-form written
 # with Whitney forms, `η_t = τ_0 φ_12 + τ_1 φ_20 + τ_2 φ_01` (local corners
-# 0, 1, 2; `τ_k` is the value on the half-edge opposite corner `k`), plus a
+# 0, 1, 2; $\tau _k$ is the value on the half-edge opposite corner $k$), plus a
 # transition `a_v` from each corner's vertex frame into the face frame. The
-# conditions of §2.2 say that going from `i` to `j` through the face must
-# agree with the edge transport: `τ_ij = ρ_ij + a_j − a_i` (mod 2π), so
-# `τ_0 + τ_1 + τ_2 = K_t`: the circulation of `η_t` is the face's curvature.
+# conditions of §2.2 say that going from $i$ to $j$ through the face must
+# agree with the edge transport: $\tau _{ij} = \rho _{ij} + a_j - a_i$ (mod 2π), so
+# $\tau _0 + \tau _1 + \tau _2 = K_t$: the circulation of `η_t` is the face's curvature.
 #
-# Following `docs/ground_truth.md` we spread the curvature uniformly: `τ_k = K_t / 3` (for
+# Following `docs/ground_truth.md` we spread the curvature uniformly: $\tau _k = K_t / 3$ (for
 # the n-th power, `n K_t / 3`). The transitions `a_v` are then fixed up to one
 # constant per face (the face frame's own phase). Energies and matrices do not
 # depend on it, but a field *read in the face frame* (an orientation, a
@@ -166,9 +170,9 @@ if DEMO:
 # on a jittered icosphere(2) and 0.99 rad on decimated-knight
 # (`tests/test_relabeling.py`).
 #
-# Transporting the value of vertex `i` to a point `p` of the face along the
+# Transporting the value of vertex $i$ to a point $p$ of the face along the
 # straight ray from `p_i` multiplies it by `exp(i a_i + i ∫_{p_i→p} η_t)`. We
-# compute that ray integral in barycentric coordinates for general `τ`.
+# compute that ray integral in barycentric coordinates for general $\tau$.
 #
 # ```eq 25
 # tex: \rho_{ij} = \theta_{ji} + \pi - \theta_{ij} = -\rho_{ji}, \qquad \epsilon_{ij} = \rho_{ij} + a_{j \to e_{ij}} - a_{i \to e_{ij}} = 0, \qquad \tau_{ij,k} = \rho_{ij} + a_{j \to t_{ijk}} - a_{i \to t_{ijk}} \; (\mathrm{mod}\ 2\pi), \qquad \tau_{ij,k} + \tau_{jk,i} + \tau_{ki,j} = K_t = \sum_{v \in t} (r_v - 1)\, \alpha_{v,t}
@@ -177,6 +181,86 @@ if DEMO:
 # test: tests/test_vertex_connection.py::test_transport_hand_computed_on_a_cone_apex, tests/test_vertex_connection.py::test_edge_transport_is_consistent_between_the_two_faces_of_an_edge, tests/test_vertex_connection.py::test_face_holonomy_equals_lifted_curvature_and_gauss_bonnet, tests/test_vertex_connection.py::test_curvature_sums_to_2pi_chi_on_closed_shared_meshes, tests/test_vertex_operators.py::test_kernels_match_first_principles_quadrature, tests/test_vertex_basis.py::test_continuous_across_every_edge
 # note: component convention: the notes' rho, epsilon, tau and transition angles are the negatives of these (errata E14); the printed left side r_ij,k is the half-edge value tau_ij,k (errata E15); the edge frame runs along the edge (a_i->e = -theta_ij, a_j->e = -theta_ji - pi), so epsilon = 0, and tau = K_t/3 on every half-edge (n K_t/3 for the n-th power)
 # ```
+
+# %% [markdown]
+# The notes draw these angles in their Fig. 13. Our version, on one face:
+# each vertex frame reaches the edge frame and the face frame by a transition
+# angle; inside the face the half-edge angles $\tau$ carry the connection,
+# and their circulation around the face is its curvature $K_t$ (the values
+# printed are those of a face of icosphere(1), where $\tau = K_t/3$).
+#
+# ```fig 13
+# note: the simplicial connection on one face: vertex-to-edge and vertex-to-face transitions, the edge angle (0 here) and the three half-edge angles whose circulation is K_t; refimpl's signs are the notes' negated (errata E14)
+# image: 03_fig13_simplicial_connection.png
+# ```
+
+# %%
+if DEMO:
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import FancyArrowPatch
+
+    from refimpl import plotting
+
+    ico1 = families.icosphere(1)
+    K1 = vertex.face_curvature(ico1)
+    rho1 = vertex.half_edge_transport(ico1)
+    t0_ = 0
+    print(f"face {t0_} of icosphere(1): K_t = {K1[t0_]:.6f}, τ = K_t/3 = {K1[t0_] / 3:.6f} on each half-edge,"
+          f" holonomy of the three edge transports {vertex.wrap_angle(rho1[t0_].sum()):.6f}")
+    assert abs(vertex.wrap_angle(rho1[t0_].sum()) - K1[t0_]) < 1e-12
+
+    def simplicial_connection_figure(name, K_t):
+        P = np.array([[0.0, 0.0], [1.0, 0.0], [0.42, 0.8]])
+        c = P.mean(axis=0)
+        labels = ["$v_i$", "$v_j$", "$v_k$"]
+        fig, axes = plt.subplots(1, 3, figsize=(11.5, 3.9), dpi=100)
+
+        def arrow(ax, a, b, color, rad=0.0, lw=1.6):
+            ax.add_patch(FancyArrowPatch(a, b, arrowstyle="-|>", mutation_scale=12, color=color, lw=lw,
+                                         connectionstyle=f"arc3,rad={rad}"))
+
+        for ax in axes:
+            ax.fill(*P.T, color="#f3f3f3", zorder=0)
+            ax.plot(*np.vstack([P, P[:1]]).T, color="0.4", lw=1.2)
+            for p_, lab, off in zip(P, labels, [(-0.09, -0.05), (0.03, -0.05), (0.0, 0.04)]):
+                ax.text(p_[0] + off[0], p_[1] + off[1], lab, fontsize=11)
+            ax.set_aspect("equal")
+            ax.set_xlim(-0.2, 1.2)
+            ax.set_ylim(-0.15, 0.95)
+            ax.axis("off")
+        ax = axes[0]
+        for p_, ang in zip(P, (0.3, 2.2, 4.4)):   # a frame per vertex, in no relation to the face
+            d = 0.16 * np.array([np.cos(ang), np.sin(ang)])
+            arrow(ax, p_, p_ + d, "k")
+            arrow(ax, p_, p_ + np.array([-d[1], d[0]]), "0.55")
+        mij = 0.5 * (P[0] + P[1])
+        arrow(ax, P[0] + [0.05, 0.02], mij + [0, 0.02], "#d95f02", rad=-0.3)
+        ax.text(mij[0] - 0.25, mij[1] + 0.09, r"$\rho_{v_i \to e_{ij}}$", color="#d95f02", fontsize=10)
+        arrow(ax, P[0] + [0.04, 0.04], c, "#7570b3", rad=0.25)
+        ax.text(c[0] - 0.02, c[1] + 0.05, r"$\rho_{v_i \to t_{ijk}}$", color="#7570b3", fontsize=10)
+        ax.set_title("transitions: vertex → edge, vertex → face", fontsize=10)
+        ax = axes[1]
+        arrow(ax, P[0] + [0.1, -0.04], P[1] + [-0.1, -0.04], "#1b9e77")
+        ax.text(0.42, -0.12, r"$\epsilon_{ij}$ (0: the edge frame runs along the edge)", color="#1b9e77",
+                fontsize=9, ha="center")
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            pa, pb = P[a] + 0.18 * (c - P[a]), P[b] + 0.18 * (c - P[b])
+            arrow(ax, pa, pb, "#e7298a", rad=0.15)
+        ax.text(c[0] - 0.07, c[1] - 0.02, r"$\tau_{ij,k}$", color="#e7298a", fontsize=11)
+        ax.set_title("half-edge angles τ inside the face", fontsize=10)
+        ax = axes[2]
+        th = np.linspace(0.2, 2 * np.pi - 0.3, 60)
+        ring = c + 0.16 * np.stack([np.cos(th), np.sin(th)], 1)
+        ax.plot(*ring.T, color="#e7298a", lw=1.6)
+        arrow(ax, ring[-2], ring[-1], "#e7298a")
+        ax.text(c[0], c[1] - 0.3, r"$\tau_{ij,k} + \tau_{jk,i} + \tau_{ki,j} = K_t$" + f"\n= {K_t:.4f} here",
+                ha="center", fontsize=10)
+        ax.set_title("curvature = circulation of the connection", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(plotting.figures_dir() / name)
+        plt.close(fig)
+
+    simplicial_connection_figure("03_fig13_simplicial_connection.png", K1[t0_])
 
 # %%
 s, t = sp.symbols("s t", real=True)  # barycentric φ1 = s, φ2 = t on the reference triangle
@@ -223,16 +307,16 @@ ray
 
 # %% [markdown]
 # So `∫_{p_i→p} η_t = τ_ij φ_j − τ_ki φ_k`; with the uniform choice
-# `(K_t/3)(φ_j − φ_k)`, which is the phase of `docs/ground_truth.md`.
+# $(K_t/3)(\varphi _j - \varphi _k)$, which is the phase of `docs/ground_truth.md`.
 #
 # ## 3. The basis Ψ_i and its covariant derivative (§2.3, §3.1)
 #
-# In the face frame the basis function of corner `i` is
+# In the face frame the basis function of corner $i$ is
 # `Ψ_i = φ_i exp(i a_i + i g_i)`, `g_i = ∫_{p_i→p} η_t`. The covariant
 # derivative of a face-frame component function `u` is `∇u = du − i η_t u`
 # (the derivative that vanishes on fields transported by `η_t`). The notes
-# state the closed form `∇Ψ_i = Φ_i dφ_i − i K Ψ_i φ_jk` with `φ_jk` the
-# Whitney form of the opposite edge. We check it for general `τ`, i.e. for any
+# state the closed form `∇Ψ_i = Φ_i dφ_i − i K Ψ_i φ_jk` with $\varphi _{jk}$ the
+# Whitney form of the opposite edge. We check it for general $\tau$, i.e. for any
 # way of spreading the curvature inside the face: the derivative depends on
 # the connection only through `K_t = Σ τ`.
 
@@ -249,7 +333,7 @@ print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
 # %% [markdown]
 # ### Continuity
 #
-# On the edge `i → j` of face `t` (`φ_k = 0`) the face-frame value of
+# On the edge `i → j` of face $t$ ($\varphi _k = 0$) the face-frame value of
 # `u = Σ Ψ_v u_v` is
 # `exp(i a_i + i τ_ij φ_j) [φ_i u_i + φ_j exp(−i ρ_ij) u_j]`: the bracket only
 # involves the vertices and the edge, and the prefactor is the transition from
@@ -265,10 +349,10 @@ print("∇Ψ_i = Φ_i dφ_i − i K_t Ψ_i φ_jk holds for every τ")
 # ### Element integrals (§3.3)
 #
 # With `Y_ab = exp(−i(a_b − a_a)) ∫_t conj(Ψ_a) Ψ_b dA` (the frame-independent
-# part of the mass entry) and the same for `∇`, the vertex-frame entries are
+# part of the mass entry) and the same for $\nabla$, the vertex-frame entries are
 # `M_ij = exp(−i ρ_ij) Y_ij` and `A_ij = exp(−i ρ_ij) Y^∇_ij` for the
 # counter-clockwise half-edge `i → j` of the face; the diagonal has no phase.
-# All exponentials reduce to `exp(i K φ_k)` (`k` the third corner), which is
+# All exponentials reduce to `exp(i K φ_k)` ($k$ the third corner), which is
 # where Knöppel et al. 2013's closed forms come from. Inner products of
 # 1-forms use the Gram matrix `⟨dφ_a, dφ_b⟩ |t| = Q_ab` of the P1 stiffness:
 # `Q_{k+1,k+2} = −cot θ_k / 2`, `Q_kk = (cot θ_{k+1} + cot θ_{k+2})/2`.
@@ -348,13 +432,13 @@ Y_mass_01, F_end, F_mid, Y_stiff_00
 # Three universal functions of `Ω` carry everything:
 #
 # * mass, off-diagonal: `|t| m(Ω)`, `m(Ω) = (iΩ³ + 3Ω² − 6iΩ + 6e^{iΩ} − 6)/(3Ω⁴)`;
-#   diagonal `|t|/6`;
-# * stiffness, off-diagonal on the edge opposite corner `k`:
+#   diagonal $|t|/6$;
+# * stiffness, off-diagonal on the edge opposite corner $k$:
 #   `F_end(Ω)(cot θ_{k+1} + cot θ_{k+2}) + F_mid(Ω) cot θ_k`;
-# * stiffness, diagonal at corner `k`: `(½ + Ω²/180)(cot θ_{k+1} + cot θ_{k+2}) + Ω²/60 · cot θ_k`
+# * stiffness, diagonal at corner $k$: `(½ + Ω²/180)(cot θ_{k+1} + cot θ_{k+2}) + Ω²/60 · cot θ_k`
 #   (a polynomial: no phase survives on the diagonal).
 #
-# At `Ω = 0` they reduce to the P1 element (`m = 1/12`, `F_end = 0`,
+# At `Ω = 0` they reduce to the P1 element ($m = 1/12$, `F_end = 0`,
 # `F_mid = −½`). The closed forms divide by `Ω⁴` while `Ω = O(h²)`: on fine
 # meshes they cancel catastrophically. The series branch integrates the
 # Taylor polynomial of `exp(iΩt)` exactly, to degree `SERIES_DEGREE`; the
@@ -405,7 +489,7 @@ assert F_end_series.subs(W, 0) == 0 and F_mid_series.subs(W, 0) == -sp.Rational(
 # The first term is the Bochner element already derived (so the two parts add
 # up to `½|∇u|²`, Eq. 26); the second needs the wedge Gram matrix of the hat
 # gradients, `(dφ_a ∧ dφ_b)(e1, e2) = ±1/(2|t|)` (`+` for `(a, b)` cyclic,
-# counter-clockwise face), which — unlike the cotangent Gram matrix `Q` — does
+# counter-clockwise face), which — unlike the cotangent Gram matrix $Q$ — does
 # not depend on the shape of the triangle. The wedge element is therefore a
 # function of `Ω` alone.
 
@@ -430,11 +514,11 @@ Y_wedge_01, Y_wedge_00, wedge_series.coeff(W, 1)
 # %% [markdown]
 # ### Emitting the kernels
 #
-# Inputs: `P` (nT, 3, 3), the corner positions (as in chapter 00), and `curvature`
+# Inputs: $P$ (nT, 3, 3), the corner positions (as in chapter 00), and `curvature`
 # (nT,) (the symbol `Omega`), the bundle curvature of the face in radians. Output (nT, 2, 3)
 # complex: row 0 the diagonal entries at corners 0, 1, 2; row 1 the entry
-# `Y_{k+1,k+2}` of the counter-clockwise half-edge opposite corner `k`
-# (the local edge `k` of the conventions). The phases `exp(−i n ρ)` are applied
+# `Y_{k+1,k+2}` of the counter-clockwise half-edge opposite corner $k$
+# (the local edge $k$ of the conventions). The phases `exp(−i n ρ)` are applied
 # by `refimpl.vertex` during assembly.
 
 # %%
@@ -520,7 +604,7 @@ result = emit.publish(
     "closed form and small-curvature series.\n"
     "Derived in chapters/03_vertex_based.py §2-3.",
 )
-print(("wrote " if result.written else "checked ") + str(result.path),
+print(("wrote " + str(result.path)) if result.written else ("checked refimpl/_generated/" + result.path.name),
       "" if result.written else f"(up to date: {result.up_to_date})")
 
 # %% [markdown]
@@ -541,9 +625,9 @@ print("phase of (a, a+1): exp(−iρ) · exp(i K φ_(a+2)) for every τ")
 # ## 4. The sphere spectrum (§4.3, `docs/ground_truth.md`)
 #
 # On the unit sphere the Bochner Laplacian of the n-th power of the tangent
-# bundle has eigenvalues `l(l+1) − n²` for `l ≥ n`, each with complex
+# bundle has eigenvalues $l(l+1) - n^2$ for $l \geq  n$, each with complex
 # multiplicity `2l+1`; the smoothest n-direction field therefore has
-# eigenvalue `n`. We solve `A u = λ M u` on icospheres and fit the rate of
+# eigenvalue `n`. We solve $A u = \lambda  M u$ on icospheres and fit the rate of
 # the relative error of each cluster mean against the mean edge length.
 
 # %%
@@ -564,7 +648,10 @@ if DEMO:
             i += 2 * l + 1
         return np.array(out)
 
+    from refimpl import plotting
+
     LEVELS = (1, 2, 3, 4)
+    series = {}
     for n in (1, 2, 4):
         ex = np.array([l * (l + 1) - n * n for l in range(n, n + 3)], float)
         hs, rows = [], []
@@ -573,11 +660,16 @@ if DEMO:
             hs.append(m.mean_edge_length)
             rows.append(clusters(m, n, n + 2))
         err = np.abs(np.array(rows) - ex) / ex
-        rates = [np.polyfit(np.log(hs), np.log(err[:, j]), 1)[0] for j in range(3)]
+        rates = [plotting.fitted_rate(hs, err[:, j]) for j in range(3)]
         print(f"n = {n}: exact {ex}")
         for L, h, r in zip(LEVELS, hs, rows):
             print(f"   level {L}  h = {h:.4f}  λ̄ = {np.round(r, 5)}")
         print("   fitted rates:", np.round(rates, 3))
+        assert all(abs(r - 2) < 0.15 for r in rates), (n, rates)   # second order, every cluster
+        series[f"n = {n}, l = {n} (λ = {ex[0]:g})"] = (err[:, 0], 2)
+        series[f"n = {n}, l = {n + 2} (λ = {ex[2]:g})"] = (err[:, 2], 2)
+    plotting.convergence_plot(hs, series, "03_sphere_spectrum.png", ylabel="relative error of the cluster mean",
+                              title="Bochner spectrum of n-direction fields on icospheres")
 
 # %% [markdown]
 # The rates are 2 for every cluster and every n. The warning of `docs/ground_truth.md` is
@@ -588,10 +680,12 @@ if DEMO:
 if DEMO:
     m = families.icosphere(4)
     wrong = refimpl.mass_matrix(m, "galerkin").astype(complex)
-    print("n = 1, icosphere(4): λ_min with phase-carrying mass",
-          round(clusters(m, 1, 1)[0], 5), "; with the plain P1 mass",
-          round(clusters(m, 1, 1, mass=wrong)[0], 5),
-          "; lumped", round(clusters(m, 1, 1, lumped=True)[0], 5))
+    lam_phase, lam_plain = clusters(m, 1, 1)[0], clusters(m, 1, 1, mass=wrong)[0]
+    lam_lumped = clusters(m, 1, 1, lumped=True)[0]
+    print("n = 1, icosphere(4): λ_min with phase-carrying mass", round(lam_phase, 5),
+          "; with the plain P1 mass", round(lam_plain, 5), "; lumped", round(lam_lumped, 5))
+    # exact value 1; level 4 is within 1 % with either consistent mass, the plain mass is far off
+    assert abs(lam_phase - 1) < 0.01 and abs(lam_lumped - 1) < 0.01 and abs(lam_plain - 1) > 0.5
 
 # %% [markdown]
 # ## 5. Continuity of Ψ versus the interpolation of Zhang et al. (§1.2–1.3, §2.3)
@@ -631,6 +725,7 @@ if DEMO:
 if DEMO:
     from refimpl.vertex import basis
 
+    hinge = []
     for L in (1, 2, 3):
         m = families.icosphere(L)
         u, _ = vertex.smoothest_field(m, 1)
@@ -639,6 +734,13 @@ if DEMO:
         p = basis.corner_limit_spread(m, u, method="psi").max()
         print(f"icosphere({L}): Ψ jump (connection) {j['connection']:.1e}, Ψ jump (hinge)"
               f" {j['hinge']:.2e}; corner-limit spread: Zhang {z:.2e} rad, Ψ {p:.1e} rad")
+        assert j["connection"] < 1e-12          # Ψ is continuous in the connection's sense
+        # Ψ has one limit per corner (what is left is the closed form's series switch); Zhang's
+        # interpolation has |r_v - 1| α, a thousand times more at least
+        assert p < 1e-7 and z > 1e3 * p
+        hinge.append(j["hinge"])
+    # the hinge jump is the O(h²) difference between two connections with the same limit
+    assert hinge[0] > 3 * hinge[1] > 9 * hinge[2]
 
 # %% [markdown]
 # ## 6. First-order operators and the energies of Eq. 5–6
@@ -648,7 +750,7 @@ if DEMO:
 # parts of the primer (Eq. 6) holds *exactly* for the discrete field — the
 # boundary terms of neighbouring faces cancel because Ψ is continuous in the
 # connection's sense — and it fixes the sign that errata E4 left open (E18):
-# `E_A − E_H = +∫ κ |u|²`, `κ` the curvature density `n K_t / |t|` of the bundle.
+# `E_A − E_H = +∫ κ |u|²`, $\kappa$ the curvature density $n K_t / |t|$ of the bundle.
 #
 # ```eq 5
 # tex: E_D(\mathbf{u}) = \tfrac12 \int_M |\nabla\mathbf{u}|^2 dA = \tfrac12\, u^{\mathsf{H}} A\, u = \tfrac12 (E_A + E_H), \quad E_A = \tfrac12 \int_M \left[(\operatorname{div}\mathbf{u})^2 + (\operatorname{curl}\mathbf{u})^2\right] dA = 2 \int_M |\partial_z u|^2 dA,
@@ -675,6 +777,8 @@ if DEMO:
         print(f"n = {n}: E_D = {E['dirichlet']:.6f} = ½(E_A + E_H) = "
               f"{0.5 * (E['antiholomorphic'] + E['holomorphic']):.6f};  E_A − E_H = "
               f"{E['antiholomorphic'] - E['holomorphic']:.6f},  ∫κ|u|² = {E['curvature']:.6f}")
+        assert abs(E["dirichlet"] - 0.5 * (E["antiholomorphic"] + E["holomorphic"])) < 1e-10 * E["dirichlet"]
+        assert abs(E["antiholomorphic"] - E["holomorphic"] - E["curvature"]) < 1e-10 * E["antiholomorphic"]
 
 # %% [markdown]
 # ## 7. Singularities, strokes and the eigen-design of §4 (Figs. 14–15)
@@ -684,11 +788,11 @@ if DEMO:
 # Interior edges cancel between neighbours, so the indices of any field that
 # vanishes at no vertex sum to χ (Poincaré–Hopf). `design` prescribes
 # singularities with a *trivial connection* (Crane, Desbrun, Schröder 2010):
-# the smallest edge adjustment `ξ` of the n-th power connection whose holonomy
+# the smallest edge adjustment $\xi$ of the n-th power connection whose holonomy
 # is `2π n · index` around every face — the curvature is moved into the chosen
 # faces — **and** a multiple of 2π around every homology generator. The field
 # is then the parallel section of `nρ + ξ` (transported along a spanning
-# tree), and face `t` shows exactly the prescribed index as long as
+# tree), and face $t$ shows exactly the prescribed index as long as
 # `|ξ_e| < π` on every edge. Strokes are a soft penalty. The four situations of
 # Fig. 15:
 
@@ -722,6 +826,12 @@ if DEMO:
     for name, u in cases.items():
         err = np.degrees(vertex.stroke_alignment_error(S, u, 1, stroke))
         print(f"Fig. 15 {name:16s}: {summary(S, u, 1)}; stroke alignment max {err.max():.2f}°")
+        idx = vertex.singularity_index(S, u, 1)
+        assert sum(idx, Fraction(0)) == S.euler_characteristic            # Poincaré–Hopf
+        if "singularities" in name or "both" in name:
+            assert {int(f): idx[f] for f in np.flatnonzero(idx != 0)} == sing  # exactly as prescribed
+        if "stroke" in name:
+            assert err.max() < 5.0       # the stroke is followed to a few degrees
 
 # %% [markdown]
 # ### Handles: the generator rows
@@ -730,10 +840,10 @@ if DEMO:
 # the 2g non-contractible loops. `homology_generators` builds them by
 # tree–cotree (a BFS tree of vertices, a spanning tree of faces on the other
 # edges; each leftover edge closes one loop). Only the holonomy *mod 2π* is
-# prescribed, so each loop keeps an integer `j`: with `ξ₀` the least-norm
+# prescribed, so each loop keeps an integer $j$: with `ξ₀` the least-norm
 # solution of the face rows and `Σ = Zᵀ(I − P)Z` the Schur complement of the
 # loop rows, `‖ξ‖² = ‖ξ₀‖² + δᵀΣ⁻¹δ` (δ the change of the loop sums), and the
-# code takes the `j` that minimizes it among the 3^{2g} lattice points around
+# code takes the $j$ that minimizes it among the 3^{2g} lattice points around
 # the rounded one. Without these rows no parallel field exists: the old
 # (face-rows-only) field has to twist, its energy is positive and, when the
 # twist is strong, it picks up extra singularity pairs. Measured below on the
@@ -779,6 +889,9 @@ if DEMO:
             print(f"{name:14s} {(2 - m.euler_characteristic) // 2:2d} {n:2d} {len(s):5d} | "
                   f"{np.abs(free.holonomy).max():10.3f} {lam0[0] * area:11.3g} {str(exact(m, u0, n, s)):>10s} | "
                   f"{np.abs(tc.holonomy).max():7.1e} {tc.max_abs:6.3f} {str(exact(m, u, n, s)):>5s}  {tot}")
+            # with the generator rows: trivial holonomy, representable (|ξ| < π), exact indices
+            assert np.abs(tc.holonomy).max() < 1e-10 and tc.max_abs < np.pi and exact(m, u, n, s)
+            assert tot == m.euler_characteristic and np.abs(free.holonomy).max() > 0.1
 
 # %% [markdown]
 # fertility with a cross field (26 singularities) is the failure case: the
@@ -793,7 +906,7 @@ if DEMO:
 # (n+1)-field); `w` is the position in the face frame. Turning the picture of
 # the singularity by θ multiplies `c` by `exp(i(n ∓ 1)θ)`, so we call θ with
 # `arg c = (n ∓ 1)θ` its orientation (defined modulo `2π/(n ∓ 1)`; a `+1`
-# vector singularity has none: `n − 1 = 0`). `design(mesh, n,
+# vector singularity has none: $n - 1 = 0$). `design(mesh, n,
 # {face: (index, angle)})` keeps the trivial connection and changes its gauge:
 # `ξ' = ξ + d0α` leaves every holonomy, hence every index, unchanged; α is
 # constant on a disc around each oriented face (radius 0.4 × the distance to
@@ -837,6 +950,8 @@ if DEMO:
                   f"{np.degrees(circ(got, theta, per)):.1e}° off, "
                   f"one-ring loop {np.degrees(circ(loop, theta, per)):.2f}° off; "
                   f"indices exact: {exact(S, u, n, {**base, f: Fraction(q)})}")
+            assert np.degrees(circ(got, theta, per)) < 1e-9 and exact(S, u, n, {**base, f: Fraction(q)})
+            assert np.degrees(circ(loop, theta, per)) < 5.0   # the mesh-scale offset discussed below
 
 # %% [markdown]
 # The centroid measurement matches to round-off by construction of the gauge
@@ -849,6 +964,7 @@ if DEMO:
 #
 # ```fig 14
 # note: icosphere(3), seen from the singular face; (a, c) a saddle (index -1) among three +1 singularities, requested orientation 0 and 0.8 rad; (b, d) a trisector (index -1/2) of a 2-field among five +1/2, orientation 0 and 0.8 rad; positions and indices unchanged, orientation set by a gauge change of the trivial connection (refimpl.vertex.design)
+# image: 03_fig14.png
 # ```
 #
 # ### The notes' own eigen-design (§4.1–4.3)
@@ -876,9 +992,10 @@ if DEMO:
     h = S.edge_lengths.mean()
 
     def row(u, n, sing, strokes):
+        """The table entry, and (number of singular faces, prescribed faces hit, prescribed)."""
         idx = vertex.singularity_index(S, u, n)
         got = {int(f): idx[f] for f in np.flatnonzero(idx != 0)}
-        out = f"{len(got):2d} sing."
+        out, hit, want = f"{len(got):2d} sing.", 0, {}
         if sing:
             want = {f: Fraction(x[0] if isinstance(x, tuple) else x) for f, x in sing.items()}
             hit = sum(got.get(f) == q for f, q in want.items())
@@ -887,7 +1004,7 @@ if DEMO:
         if strokes:
             e = np.degrees(vertex.stroke_alignment_error(S, u, n, strokes))
             out += f", stroke {e.mean():.1f}° mean / {e.max():.1f}° max"
-        return out
+        return out, (len(got), hit, len(want))
 
     s1 = dict(sing)
     s1[near_face(S, (-1, 0, 0))] = (-1, 0.5)
@@ -901,8 +1018,11 @@ if DEMO:
                 if (sg_ and len(st_)) else sg_
             ut = vertex.design(S, n, strokes=st_, singularities=sg_t)
             ue = eigen_design(S, n, strokes=st_, singularities=sg_)
-            print(f"n = {n} Fig. 15 {case}:  trivial connection: {row(ut, n, sg_, st_):48s} |  "
-                  f"eigen (notes): {row(ue, n, sg_, st_)}")
+            (t_txt, t_num), (e_txt, e_num) = row(ut, n, sg_, st_), row(ue, n, sg_, st_)
+            print(f"n = {n} Fig. 15 {case}:  trivial connection: {t_txt:48s} |  eigen (notes): {e_txt}")
+            assert t_num[1] == t_num[2]     # the trivial connection hits every prescribed face
+            if n == 1:
+                assert e_num[0] == 2        # the soft eigen-design keeps the two singularities of S²
 
 # %% [markdown]
 # What this shows. The soft eigen-design keeps the singularity *count* of the
@@ -935,78 +1055,64 @@ if DEMO:
             u, lam = vertex.smoothest_field(m, n)
             smooth[name, n] = (m, u)
             print(f"{name:11s} χ = {m.euler_characteristic:+d}  n = {n}:  λ = {lam:.5g};  {summary(m, u, n)}")
+            assert sum(vertex.singularity_index(m, u, n), Fraction(0)) == m.euler_characteristic and lam > 0
 
 # %% [markdown]
 # ### Pictures
 #
-# Arrows at the vertices (all n directions of an n-field), drawn off screen with
-# pyvista into `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only
-# mode, like every demonstration cell.
+# Every field is drawn by line integral convolution with `refimpl.plotting`
+# (an n-field shows all its n directions), singular faces as spheres coloured
+# by their measured index, strokes as green tubes; off screen into
+# `REFIMPL_FIGURES` (default `./figures`). Skipped in codegen-only mode, like
+# every demonstration cell.
 #
 # ```fig 15
-# note: design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; arrows at the vertices; singularities come from a trivial connection with generator rows (exact indices); the notes' own eigen formulation (refimpl.vertex.eigen_design) is compared in the table of section 7
+# note: design on icosphere(3), n = 1: (a) smoothest, (b) one stroke, (c) prescribed singularities +1, +1, +1, -1, (d) both; surface LIC, measured singularities marked by index, the stroke drawn; singularities come from a trivial connection with generator rows (exact indices); the notes' own eigen formulation (refimpl.vertex.eigen_design) is compared in the table of section 7
+# image: 03_fig15.png
 # ```
 
 # %%
 if DEMO:
-    import os
+    from refimpl import plotting
 
-    try:
-        import pyvista as pv
-    except ImportError:  # pragma: no cover
-        pv = None
-    FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
+    def direction_world(m, u, n):
+        """One unit direction of a power-represented n-field at each vertex (world)."""
+        return vertex.vertex_to_world(m, np.exp(1j * np.angle(u) / n))
 
-    def directions_world(m, u, n):
-        """The n unit directions of a power-represented n-field at each vertex (world)."""
-        base = np.angle(u) / n
-        return [vertex.vertex_to_world(m, np.exp(1j * (base + 2 * np.pi * q / n)))
-                for q in range(n)]
+    def marks(m, u, n):
+        """The measured singularities of u: face centroids and indices."""
+        idx = vertex.singularity_index(m, u, n)
+        return plotting.singularities_at(m, {int(f): idx[f] for f in np.flatnonzero(idx != 0)}, on="face")
 
-    def draw(m, fields, titles, path, every=1, eye=None):
-        faces_pv = np.hstack([np.full((m.n_faces, 1), 3), m.F]).ravel()
-        surf = pv.PolyData(np.array(m.V), faces_pv)
-        pick = np.arange(0, m.n_vertices, every)
-        p = pv.Plotter(off_screen=True, shape=(1, len(fields)), window_size=(360 * len(fields), 380))
-        h = m.mean_edge_length
-        for k, ((u, n), ttl) in enumerate(zip(fields, titles)):
-            p.subplot(0, k)
-            p.add_mesh(surf, color="white")
-            for d in directions_world(m, u, n):
-                pts = pv.PolyData(np.array(m.V)[pick])
-                pts["v"] = d[pick]
-                p.add_mesh(pts.glyph(orient="v", scale=False, factor=1.2 * h), color="crimson")
-            p.add_text(ttl, font_size=9)
-            if eye is not None:
-                p.camera_position = [tuple(eye), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
-        p.screenshot(str(path))
-        p.close()
-        return path
+    def draw(m, fields, titles, name, strokes=(), camera=None):
+        return plotting.draw_fields(m, [direction_world(m, u, n) for u, n in fields], titles, name,
+                                    n=[n for _, n in fields], singularities=[marks(m, u, n) for u, n in fields],
+                                    strokes=strokes, camera=camera)
 
-    if pv is not None:
-        pv.OFF_SCREEN = True
-        FIG.mkdir(parents=True, exist_ok=True)
-        S2 = families.icosphere(3)
-        st2 = [vertex_path(S2, int(np.argmax(S2.V @ [1, 0, 0.3])), int(np.argmax(S2.V @ [0, 1, -0.3])))]
-        sg2 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1,
-               near_face(S2, (1, 0, 0)): 1, near_face(S2, (-1, 0, 0)): -1}
-        print(draw(S2, [(vertex.design(S2, 1), 1), (vertex.design(S2, 1, strokes=st2), 1),
-                        (vertex.design(S2, 1, singularities=sg2), 1),
-                        (vertex.design(S2, 1, strokes=st2, singularities=sg2), 1)],
-                   ["a smoothest", "b stroke", "c singularities", "d both"], FIG / "03_fig15.png"))
-        f1, f2 = near_face(S2, (-1, 0, 0)), near_face(S2, (-1, 0, 0))
-        b1 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1, near_face(S2, (1, 0, 0)): 1}
-        b2 = {near_face(S2, p): Fraction(1, 2) for p in
-              [(0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 1, 0), (0, -1, 0)]}
-        pics = [(vertex.design(S2, 1, singularities={**b1, f1: (-1, th)}), 1) if n == 1 else
-                (vertex.design(S2, 2, singularities={**b2, f2: (Fraction(-1, 2), th)}), 2)
-                for th, n in ((0.0, 1), (0.0, 2), (0.8, 1), (0.8, 2))]
-        print(draw(S2, pics, ["a saddle, 0", "b trisector, 0", "c saddle, 0.8 rad",
-                              "d trisector, 0.8 rad"], FIG / "03_fig14.png", eye=(-4.6, 0.0, 0.0)))
-        if ("spot.obj", 1) in smooth:
-            m = smooth["spot.obj", 1][0]
-            print(draw(m, [(smooth["spot.obj", n][1], n) for n in (1, 2, 4, 6)],
-                       [f"spot, n = {n}" for n in (1, 2, 4, 6)], FIG / "03_spot_smoothest.png", every=3))
+    S2 = families.icosphere(3)
+    st2 = [vertex_path(S2, int(np.argmax(S2.V @ [1, 0, 0.3])), int(np.argmax(S2.V @ [0, 1, -0.3])))]
+    sg2 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1,
+           near_face(S2, (1, 0, 0)): 1, near_face(S2, (-1, 0, 0)): -1}
+    fig15 = [(vertex.design(S2, 1), 1), (vertex.design(S2, 1, strokes=st2), 1),
+             (vertex.design(S2, 1, singularities=sg2), 1), (vertex.design(S2, 1, strokes=st2, singularities=sg2), 1)]
+    for k, (u, _) in enumerate(fig15):
+        assert sum(vertex.singularity_index(S2, u, 1), Fraction(0)) == 2
+    # seen from the side of the stroke and of the +1 at (1, 0, 0), z up
+    cam15 = [(3.2, 2.2, 1.5), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
+    draw(S2, fig15, ["a smoothest", "b stroke", "c singularities", "d both"], "03_fig15.png",
+         strokes=[[], [S2.V[p_] for p_ in st2], [], [S2.V[p_] for p_ in st2]], camera=cam15)
+    f1 = near_face(S2, (-1, 0, 0))
+    b1 = {near_face(S2, (0, 0, 1)): 1, near_face(S2, (0, 0, -1)): 1, near_face(S2, (1, 0, 0)): 1}
+    b2 = {near_face(S2, p): Fraction(1, 2) for p in [(0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 1, 0), (0, -1, 0)]}
+    pics = [(vertex.design(S2, 1, singularities={**b1, f1: (-1, th)}), 1) if n == 1 else
+            (vertex.design(S2, 2, singularities={**b2, f1: (Fraction(-1, 2), th)}), 2)
+            for th, n in ((0.0, 1), (0.0, 2), (0.8, 1), (0.8, 2))]
+    draw(S2, pics, ["a saddle, θ = 0", "b trisector, θ = 0", "c saddle, θ = 0.8 rad", "d trisector, θ = 0.8 rad"],
+         "03_fig14.png", camera=[(-4.6, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)])
+    if ("spot.obj", 1) in smooth:
+        m = smooth["spot.obj", 1][0]
+        draw(m, [(smooth["spot.obj", n][1], n) for n in (1, 2, 4, 6)],
+             [f"spot, n = {n}" for n in (1, 2, 4, 6)], "03_spot_smoothest.png")
 
 # %% [markdown]
 # ## 8. What the vertex representation buys, measured

@@ -115,33 +115,33 @@ if DEMO:
 # %% [markdown]
 # ## 1. Degrees of freedom and storage
 #
-# One tangent field costs `2|F|` reals in the face representation (a 2-vector
-# per face in its frame), `|E|` reals in the edge representation (one line
-# integral per edge) and `|V|` complex numbers, i.e. `2|V|` reals, in the
-# vertex representation. On a closed mesh Euler's formula `|V| − |E| + |F| = χ`
-# with `3|F| = 2|E|` gives `|E| = 3|V| − 3χ` and `|F| = 2|V| − 2χ`, so the three
+# One tangent field costs $2|F|$ reals in the face representation (a 2-vector
+# per face in its frame), $|E|$ reals in the edge representation (one line
+# integral per edge) and $|V|$ complex numbers, i.e. $2|V|$ reals, in the
+# vertex representation. On a closed mesh Euler's formula $|V| - |E| + |F| = \chi$
+# with $3|F| = 2|E|$ gives $|E| = 3|V| - 3\chi$ and $|F| = 2|V| - 2\chi$, so the three
 # costs approach the ratio **4 : 3 : 2**.
 #
 # The Hodge potentials (Conclusion, last remark) are a different matter:
 #
-# * face-based (Part I §4, Eq. 13–14): `f` conforming P1 on vertices (`|V|`),
-#   `g` Crouzeix–Raviart on edge midpoints (`|E|`);
-# * edge-based (Part II §3, Eq. 19): `α` a 0-form (`|V|`), `β` a 2-form (`|F|`);
+# * face-based (Part I §4, Eq. 13–14): $f$ conforming P1 on vertices ($|V|$),
+#   $g$ Crouzeix–Raviart on edge midpoints ($|E|$);
+# * edge-based (Part II §3, Eq. 19): $\alpha$ a 0-form ($|V|$), $\beta$ a 2-form ($|F|$);
 # * vertex-based: both potentials would naturally be P1 functions on the
-#   same vertices (`|V|` and `|V|`), the collocated choice.
+#   same vertices ($|V|$ and $|V|$), the collocated choice.
 #
 # Counting gives an exact budget for the harmonic part. Each potential loses
 # one constant per component; what is left of the field space must be the
-# harmonic space, of dimension `2g = 2 − χ` on a closed surface:
+# harmonic space, of dimension $2g = 2 - \chi$ on a closed surface:
 #
-# * face: `2|F| − (|V| − 1) − (|E| − 1) = 2|E| − |F| − |V| − |E| + 2 = 2 − χ` ✓;
-# * edge: `|E| − (|V| − 1) − (|F| − 1) = 2 − χ` ✓;
-# * collocated vertex: `2|V| − 2(|V| − 1) = 2`, whatever the genus.
+# * face: $2|F| - (|V| - 1) - (|E| - 1) = 2|E| - |F| - |V| - |E| + 2 = 2 - \chi$ ✓;
+# * edge: $|E| - (|V| - 1) - (|F| - 1) = 2 - \chi$ ✓;
+# * collocated vertex: $2|V| - 2(|V| - 1) = 2$, whatever the genus.
 #
 # So mismatched potential sizes are not an accident of the face and edge
 # discretizations: on a sphere or a genus-2 surface they are *forced* if the
 # split is to be direct with the right harmonic dimension. Collocated
-# potentials on a field space of `2|V|` reals leave 2 dimensions over, which
+# potentials on a field space of $2|V|$ reals leave 2 dimensions over, which
 # is right only on the torus. Section 3 measures what the vertex side actually
 # does.
 
@@ -165,7 +165,7 @@ if DEMO:
 # %% [markdown]
 # The budget above is an identity of counting. That the operators of refimpl
 # have exactly those ranks is checked on a small genus-2 surface
-# (`families.genus2(0.2)`) with dense ranks: the face gradient `G` (P1) and
+# (`families.genus2(0.2)`) with dense ranks: the face gradient $G$ (P1) and
 # rotated CR gradient `J G_cr`, the DEC `d0` and `⋆1⁻¹ d1ᵀ`.
 #
 # Storage beyond the field itself: what each representation reads, besides
@@ -174,7 +174,7 @@ if DEMO:
 #
 # * face: a frame per face (`mesh.face_frames`, 6 per face) and, for
 #   transport and n-direction fields, the Levi-Civita angle per dual edge;
-# * edge: nothing (the signs of `d` follow from the vertex order; the stars
+# * edge: nothing (the signs of $d$ follow from the vertex order; the stars
 #   are ratios of lengths and areas);
 # * vertex: a frame per vertex, the rescaling `r_v` of Eq. 21, two angles per
 #   corner, the transport angle per edge, the curvature per face, the three
@@ -250,7 +250,7 @@ if DEMO:
 # The Conclusion says the face representation is discontinuous, the edge
 # representation only in its normal component, and the vertex representation
 # continuous. We sample one smooth tangent field on the unit sphere,
-# `u = ∇(xy + z²) + J∇(xz)` (surface gradients), into each representation the
+# $u = \nabla (xy + z^2) + J\nabla (xz)$ (surface gradients), into each representation the
 # way its chapter does it:
 #
 # * face: the field at each centroid, projected to the face plane;
@@ -261,7 +261,7 @@ if DEMO:
 #
 # Then at three Gauss points of every interior edge we evaluate the
 # reconstruction from both faces, rotate one face onto the other about the
-# edge (the hinge map, Part I §5, Fig. 4) and split the difference into its
+# edge (the hinge map, Part I §6, Fig. 4) and split the difference into its
 # component **along** the edge (tangential) and **across** it, in the face
 # plane (normal). The size reported is the root of
 # `Σ_e a_e · mean_e(jump²)` with `a_e` a third of the two face areas, so that
@@ -270,9 +270,9 @@ if DEMO:
 # Theory: a piecewise-constant sample differs between neighbours by
 # `∇u · (c_t − c_t')`, O(h), in both components. Whitney fields have a
 # continuous tangential component by construction (the edge's line integral is
-# shared) and an O(h) normal jump. `Ψ` is continuous in the *simplicial*
+# shared) and an O(h) normal jump. $\Psi$ is continuous in the *simplicial*
 # connection of Part III §2.2 (chapter 03, errata E20), which differs from the
-# hinge map by the face curvature `K_t = O(h²)`: seen with the hinge, the
+# hinge map by the face curvature $K_t = O(h^2)$: seen with the hinge, the
 # vertex field's jump should be O(h²).
 
 # %%
@@ -352,6 +352,15 @@ if DEMO:
     R_CONT = {k: rate(cont[:, 0], cont[:, i]) for k, i in
               (("face_t", 1), ("face_n", 2), ("edge_n", 4), ("vert_t", 5), ("vert_n", 6))}
     print("fitted rates:", {k: round(v, 3) for k, v in R_CONT.items()})
+    from refimpl import plotting
+
+    plotting.convergence_plot(cont[:, 0], {"face, tangential jump": (cont[:, 1] / u_norm, 1),
+                                           "face, normal jump": (cont[:, 2] / u_norm, 1),
+                                           "edge, normal jump": (cont[:, 4] / u_norm, 1),
+                                           "vertex, tangential (hinge)": (cont[:, 5] / u_norm, 2),
+                                           "vertex, normal (hinge)": (cont[:, 6] / u_norm, 2)},
+                              "04_continuity.png", title="Jumps across edges of a smooth field on icospheres",
+                              ylabel="largest jump / ‖u‖")
     assert 0.85 < R_CONT["face_t"] < 1.15 and 0.85 < R_CONT["face_n"] < 1.15  # O(h)
     assert (cont[:, 3] / u_norm).max() < 1e-14  # Whitney: tangential component exactly shared
     assert 0.85 < R_CONT["edge_n"] < 1.15  # O(h) normal jump
@@ -412,6 +421,10 @@ if DEMO:
     for row in spread:
         print("  " + "  ".join(f"{x:.2e}" for x in (row[0], *(row[1:] / u_norm))))
     print(f"fitted rates: face {R_SPREAD[0]:.3f}, edge {R_SPREAD[1]:.3f}, vertex {R_SPREAD[2]:.3f}")
+    plotting.convergence_plot(spread[:, 0], {"face": (spread[:, 1] / u_norm, 1), "edge": (spread[:, 2] / u_norm, 1),
+                                             "vertex": (spread[:, 3] / u_norm, 2)},
+                              "04_vertex_spread.png", title="Spread of the corner values at a vertex",
+                              ylabel="spread / ‖u‖")
     assert 0.85 < R_SPREAD[0] < 1.15 and 0.85 < R_SPREAD[1] < 1.15 and R_SPREAD[2] > 1.85
     claim("face", "con", "no clear vector at vertices", "I §7",
           f"corner values at a vertex spread O(h^{R_SPREAD[0]:.2f})", True)
@@ -430,10 +443,10 @@ if DEMO:
 #
 # ## 3. The Hodge decomposition side by side
 #
-# The same field `u = ∇f + J∇g` is split by the face-based mixed-element
+# The same field $u = \nabla f + J\nabla g$ is split by the face-based mixed-element
 # decomposition (Eq. 13–14, `refimpl.face.hodge_decomposition`) and by the DEC
 # decomposition of its de Rham 1-form (Eq. 19, `refimpl.edge.hodge_decomposition`).
-# The gradient part must converge to the analytic surface gradient `∇f`; we
+# The gradient part must converge to the analytic surface gradient $\nabla f$; we
 # measure the L2 distance by a degree-4 quadrature per face. Theory: both
 # gradient parts are gradients of P1 functions (for the edge side, Whitney
 # interpolation of an exact form `d0 α` *is* the piecewise-constant gradient of
@@ -489,6 +502,8 @@ if DEMO:
     for row in hodge_rows:
         print("  " + "  ".join(f"{v:.3e}" for v in row))
     print(f"fitted rates of the gradient part: face {R_HODGE[0]:.3f}, edge {R_HODGE[1]:.3f} (theory 1)")
+    plotting.convergence_plot(hodge_rows[:, 0], {"face ∇f": (hodge_rows[:, 1], 1), "edge dα": (hodge_rows[:, 2], 1)},
+                              "04_hodge.png", title="Gradient part of the Hodge decomposition", ylabel="L2 error")
     assert 0.9 < R_HODGE[0] < 1.1 and 0.9 < R_HODGE[1] < 1.1
     assert hodge_rows[:, 3:].max() < 1e-13  # orthogonal to round-off, relative to ‖u‖²
 
@@ -496,7 +511,7 @@ if DEMO:
 # **Harmonic dimension.** On a closed surface of genus g both discretizations
 # must have a harmonic space of dimension exactly 2g. We count it as the
 # kernel of each vector Laplacian — face Eq. 15 (`de_rham_laplacian` with the
-# Eq. 7 mass), edge Eq. 17 (`M` with `⋆1`) — by shift-invert Lanczos, on the
+# Eq. 7 mass), edge Eq. 17 ($M$ with `⋆1`) — by shift-invert Lanczos, on the
 # shared genus-2 mesh `eight.off` and on tori of revolution at four
 # resolutions (2g = 2).
 #
@@ -580,13 +595,13 @@ if DEMO:
 # Gram matrix of the gradients, `−Im S` the pairing of gradients with rotated
 # gradients (a weak `curl ∘ grad`), which must vanish for an orthogonal split.
 # We report, with dense linear algebra on small irregular meshes (symmetric
-# generated meshes carry extra, symmetry-forced null vectors of `B`, so the
+# generated meshes carry extra, symmetry-forced null vectors of $B$, so the
 # torus and the genus-2 surface are jittered by 5 % of h): the
 # dimension of `Bᴴ u = 0` (the collocated "harmonic" space, 2·(|V| − rank B)
 # reals) on a sphere, a torus and a genus-2 surface, and on Delaunay spheres of
 # growing size the largest principal cosine between the gradient space and the
 # rotated-gradient space, together with the cosine for the smooth pair
-# `∇f, J∇g` of section 2 (non-symmetric `f = eˣ sin 2y`, `g = x cos 3z + y²`).
+# $\nabla f, J\nabla g$ of section 2 (non-symmetric `f = eˣ sin 2y`, `g = x cos 3z + y²`).
 # Face and edge have cosine 0 exactly (previous cell).
 
 # %%
@@ -666,9 +681,9 @@ if DEMO:
 # ## 4. Laplacian spectra side by side
 #
 # On the unit sphere the Hodge Laplacian on 1-forms (equivalently on vector
-# fields, `∫ div² + curl²`) has eigenvalues `l(l+1)`, `l ≥ 1`, real
+# fields, `∫ div² + curl²`) has eigenvalues `l(l+1)`, $l \geq  1$, real
 # multiplicity `2(2l+1)`; the Bochner Laplacian `∇*∇` has `l(l+1) − 1`
-# (Weitzenböck, `K = 1`), complex multiplicity `2l+1`. The representations
+# (Weitzenböck, $K = 1$), complex multiplicity `2l+1`. The representations
 # give, on the same icospheres:
 #
 # * face: the de Rham Laplacian of Eq. 15 with the Eq. 7 mass (it approximates
@@ -707,6 +722,9 @@ if DEMO:
     for L, row in zip(LEVELS, spec):
         print(f"  {L}      {row[0]:.4f}  " + "  ".join(f"{v:15.3e}" for v in row[1:]))
     print("fitted rates: " + ", ".join(f"{k} {v:.2f}" for k, v in R_SPEC.items()))
+    plotting.convergence_plot(spec[:, 0], {n_: (spec[:, i + 1], 2) for i, n_ in enumerate(names)},
+                              "04_spectra.png", title="Vector Laplacian spectra on icospheres, three representations",
+                              ylabel="relative eigenvalue error")
     assert all(1.8 < v < 2.3 for v in R_SPEC.values())
     claim("face", "pro", "simple differential operators (mixed FEM)", "I §7",
           f"Eq. 15 spectrum O(h^{min(R_SPEC['face l=1'], R_SPEC['face l=2']):.2f}); "
@@ -732,7 +750,7 @@ if DEMO:
 # dual-edge weights, Part I §6) and `refimpl.vertex.smoothest_field` (the
 # eigenproblem of Part III §4.3 with the Bochner Laplacian of the 4th power
 # bundle) minimize a quadratic energy of the 4th power of the field; on the
-# unit sphere both eigenvalues should tend to `n = 4` (`docs/ground_truth.md`). We fit the
+# unit sphere both eigenvalues should tend to $n = 4$ (`docs/ground_truth.md`). We fit the
 # rate on icospheres 2–5 (on icosphere(1) the face eigenvalue, 4.018, is
 # pre-asymptotic: it is closer to 4 than on icosphere(2)), then run both on `eight.off` (χ = −2) and compare the
 # eigenvalue, the singularities (indices per vertex for the face field, per
@@ -762,6 +780,9 @@ if DEMO:
     for row in lam:
         print(f"  {row[0]:.4f}  {row[1]:.6f}  {row[2]:.6f}")
     print(f"rates: face {R_SMOOTH[0]:.3f}, vertex {R_SMOOTH[1]:.3f}")
+    plotting.convergence_plot(lam[:, 0], {"face": (np.abs(lam[:, 1] - N_SYM), 2), "vertex": (np.abs(lam[:, 2] - N_SYM), 2)},
+                              "04_smoothest.png", title="Smoothest 4-direction field on icospheres: λ → 4",
+                              ylabel="|λ − 4|")
     assert R_SMOOTH[0] > 1.8 and R_SMOOTH[1] > 1.8
 
     m = EIGHT
@@ -814,53 +835,22 @@ if DEMO:
           "refimpl.edge has no n-field: nothing to measure", True)
 
 # %% [markdown]
-# The picture: the two cross fields on `eight.off`, face field (left, one
-# cross per sampled face) and vertex field (right, one cross per sampled
-# vertex), with their singularities (red: index −1/4, blue: +1/4).
+# The picture: the two cross fields on `eight.off`, face field (left) and
+# vertex field (right), drawn by line integral convolution of their four
+# directions, with their singularities coloured by index (the palette of every
+# figure of the book: warm positive, cool negative).
 
 # %%
 if DEMO:
-    import pyvista as pv
+    from refimpl import plotting
 
-    pv.OFF_SCREEN = True
-    FIG.mkdir(parents=True, exist_ok=True)
-
-    def crosses(points, d1, normals, h):
-        """Line segments of the 4 directions ±d1, ±(n × d1) at the points (a cross per point)."""
-        d2 = np.cross(normals, d1)
-        ends = np.concatenate([points - d1 * h, points + d1 * h, points - d2 * h, points + d2 * h])
-        k = len(points)
-        lines = np.column_stack([np.full(2 * k, 2), np.r_[np.arange(k), 2 * k + np.arange(k)],
-                                 np.r_[k + np.arange(k), 3 * k + np.arange(k)]]).ravel()
-        return pv.PolyData(ends, lines=lines)
-
-    h8 = EIGHT.mean_edge_length
-    surf = pv.PolyData(np.asarray(EIGHT.V), np.hstack([np.full((EIGHT.n_faces, 1), 3), EIGHT.F]).ravel())
-    pf = np.arange(0, EIGHT.n_faces, 10)
-    pv_ = np.arange(0, EIGHT.n_vertices, 5)
-    view = ("yz", "xz", "xy")[int(np.argmin(np.ptp(np.asarray(EIGHT.V), axis=0)))]  # look at the flat side
-    d_face = u_face[pf] / np.linalg.norm(u_face[pf], axis=1, keepdims=True)
-    d_vert = vertex.vertex_to_world(EIGHT, np.exp(1j * np.angle(u_vert) / N_SYM))[pv_]
-    panels = [("face-based (Part I)", EIGHT.V[EIGHT.F[pf]].mean(axis=1), d_face, EIGHT.face_normals[pf], cf),
-              ("vertex-based (Part III)", np.asarray(EIGHT.V)[pv_], d_vert, EIGHT.vertex_normals[pv_], cv)]
-    p = pv.Plotter(off_screen=True, shape=(1, 2), window_size=(900, 760))
-    for k, (title, P, D, Nn, centres) in enumerate(panels):
-        p.subplot(0, k)
-        p.add_mesh(surf, color="white")
-        p.add_mesh(crosses(P, D, Nn, 1.2 * h8), color="black", line_width=1)
-        vals = list(sing_f.values()) if k == 0 else list(sing_v.values())
-        for sgn, col in ((-1, "crimson"), (1, "royalblue")):
-            sel = np.array([float(x) * sgn > 0 for x in vals])
-            if sel.any():
-                p.add_mesh(pv.PolyData(centres[sel]).glyph(geom=pv.Sphere(radius=1.5 * h8), scale=False,
-                                                            orient=False),
-                           color=col)
-        p.add_text(f"{title}: {len(vals)} singularities", font_size=10)
-        p.camera_position = view
-        p.camera.zoom(1.25)
-    p.screenshot(str(FIG / "04_cross_fields_eight.png"))
-    p.close()
-    print("written", FIG / "04_cross_fields_eight.png")
+    marks_f = (cf, np.array([float(x) for x in sing_f.values()]))
+    marks_v = (cv, np.array([float(x) for x in sing_v.values()]))
+    d_vert = vertex.vertex_to_world(EIGHT, np.exp(1j * np.angle(u_vert) / N_SYM))
+    plotting.draw_fields(EIGHT, [u_face, d_vert],
+                         [f"face-based (Part I): {len(sing_f)} singularities",
+                          f"vertex-based (Part III): {len(sing_v)} singularities"],
+                         "04_cross_fields_eight.png", n=N_SYM, singularities=[marks_f, marks_v], panel_px=(520, 480))
 
 # %% [markdown]
 # ## 6. Cost: building the operators and one solve
@@ -869,7 +859,7 @@ if DEMO:
 # are the point on this shared 2-core machine), same task for each
 # representation: assemble its vector Laplacian and mass from a fresh mesh
 # (no cached geometry), then factor and solve one screened Poisson problem
-# `(L + M) x = M b` by sparse Cholesky (`refimpl.linalg.spd_solve`), and for
+# $(L + M) x = M b$ by sparse Cholesky (`refimpl.linalg.spd_solve`), and for
 # face and edge one full Hodge decomposition. Best of 3, back to back in this
 # process; the load average is printed with the table.
 

@@ -32,7 +32,9 @@ Steps (each prints its time):
    of ``tools/check_book.py`` compares against it) and the timings.
 
 The build folder (default ``book/build/``, git-ignored) is wiped first: the book sources are
-build output and are never committed.
+build output and are never committed. With ``--cache DIR`` (or ``$REFIMPL_BOOK_CACHE``) executed
+chapters and the verification report are stored in DIR and reused while their inputs (the
+chapter's text, the sources of ``refimpl/`` and ``verification/``, the interpreter) are unchanged.
 """
 
 from __future__ import annotations
@@ -144,7 +146,15 @@ def cell_lines(ch: Chapter, nb) -> list[int]:
 # ----------------------------------------------------------------------------------------------
 
 MARKER_OPEN = re.compile(r"^(?P<fence>`{3,})\s*(?P<kind>eq|fig)\s+(?P<num>\d+)\s*$")
-MARKER_KEYS = {"eq": {"tex", "code", "check", "test", "cell", "note"}, "fig": {"note"}}
+MARKER_KEYS = {"eq": {"tex", "code", "check", "test", "cell", "note"}, "fig": {"note", "image"}}
+
+# Figures of the notes the chapters deliberately do not redraw, and why (shown in the index).
+FIGURES_OUT_OF_SCOPE = {
+    11: "a gallery of texture-synthesis renderings: texture synthesis is outside refimpl, which "
+        "computes the fields (chapter 02 draws the same designs by LIC)",
+    12: "tilt textures (Andersen et al. 2009) displace a surface along an edge-based tilt field: "
+        "a geometric-texture application, not an operator of the notes",
+}
 
 
 @dataclasses.dataclass
@@ -717,6 +727,9 @@ def eq_card(mk: Marker, ch: Chapter, lines: list[int], next_code: int | None, li
         raise BuildError(f"{where}: 'cell: next' but no code cell follows")
     for note in mk.fields.get("note", []):
         rows.append(f'<div class="rb-row rb-note"><span class="rb-key">note</span> {html.escape(note)}</div>')
+    for img in mk.items("image"):
+        rows.append(f'<div class="rb-row"><span class="rb-key">image</span> <a href="{ch.name}/{html.escape(img)}">'
+                    f'<code>{html.escape(img)}</code></a> (below)</div>')
     title = "Eq." if mk.kind == "eq" else "Fig."
     label = (f'{title} {mk.number} of the notes' if mk.kind == "eq"
              else f"The analogue of the notes' Fig. {mk.number}")
@@ -743,7 +756,8 @@ class Page:
         return specific or got
 
 
-def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Links, src_dir: Path) -> Page:
+def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Links, src_dir: Path,
+                   cards_elsewhere: dict[int, tuple[str, str]] | None = None) -> Page:
     lines = cell_lines(ch, nb)
     counter = MathCounter()
     parts: list[str] = []
@@ -816,7 +830,7 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
             note_mentions("\n".join(ln for ln in cell.source.splitlines() if ln.lstrip().startswith("#")))
             fence = "`" * max(3, 1 + max((len(r) for r in re.findall(r"`+", cell.source)), default=0))
             parts.append(f'<a id="cell-{idx}"></a>\n\n{fence}python\n{cell.source}\n{fence}')
-            for j, o in enumerate(cell.get("outputs", [])):
+            for j, o in enumerate(coalesce_streams(cell.get("outputs", []))):
                 rendered, imgs = render_output(o, ch.name, idx, j, fig_dir, where, counter)
                 n_images += imgs
                 if rendered:
@@ -826,12 +840,37 @@ def render_chapter(ch: Chapter, nb, markers: list[Marker], live: Live, links: Li
                      f'<code>{html.escape(ch.rel)}</code></a> (as executed for this build)</p>')
     page_md = "\n\n".join(parts)
     page = Page(ch.name, title, page_md, counter.n, n_images, sections, mentions, markers, title_id)
-    page.markdown += "\n\n" + chapter_equation_table(page, live, links, counter)
+    page.markdown += "\n\n" + chapter_equation_table(page, live, links, counter, cards_elsewhere or {})
     page.math = counter.n
     return page
 
 
+def coalesce_streams(outputs: list) -> list:
+    """One output per run of consecutive prints to the same stream: one box, not one per print."""
+    out: list = []
+    for o in outputs:
+        if (o.get("output_type") == "stream" and out and out[-1].get("output_type") == "stream"
+                and out[-1].get("name") == o.get("name")):
+            merged = dict(out[-1])
+            merged["text"] = out[-1].get("text", "") + o.get("text", "")
+            out[-1] = merged
+        else:
+            out.append(o)
+    return out
+
+
+def strip_build_paths(text: str) -> str:
+    """Absolute paths of the checkout or of the build's scratch folders become relative ones."""
+    for prefix in sorted(BUILD_PATHS, key=len, reverse=True):
+        text = text.replace(prefix + os.sep, "").replace(prefix, ".")
+    return text
+
+
+BUILD_PATHS: set[str] = {str(ROOT)}
+
+
 def _pre(text: str, cls: str) -> str:
+    text = strip_build_paths(text)
     if len(text) > 20000:  # a runaway print would bury the page; the notebook keeps it all
         text = text[:20000] + f"\n… ({len(text) - 20000} more characters cut by the book build)"
     return f'<pre class="{cls}"><code>{html.escape(text.rstrip())}</code></pre>'
@@ -879,7 +918,8 @@ def render_output(o, chapter: str, cell: int, j: int, fig_dir: Path, where: str,
     return "", 0
 
 
-def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCounter) -> str:
+def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCounter,
+                           cards_elsewhere: dict[int, tuple[str, str]]) -> str:
     eqs = sorted(set(page.mentions["eq"]) | {m.number for m in page.markers if m.kind == "eq"})
     rows = ["## Equations in this chapter {#equations}", "",
             "Every equation of the notes this chapter covers: where, the code that implements it and the "
@@ -891,6 +931,12 @@ def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCo
         return "\n".join(rows)
     rows += ['<table class="rb-eqtable">', "<thead><tr><th>Eq.</th><th>where</th><th>code</th><th>checks</th></tr></thead>",
              "<tbody>"]
+    def elsewhere(n: int) -> str:
+        if n in cards_elsewhere and cards_elsewhere[n][0] != page.name:
+            other, anchor = cards_elsewhere[n]
+            return f'implemented in <a href="{other}.html#{anchor}">{html.escape(other)}</a> (its card)'
+        return '<span class=rb-missing>discussed here, no implementation card</span>'
+
     for n in eqs:
         mks = [m for m in page.markers if m.kind == "eq" and m.number == n]
         where = [f'<a href="#{m.anchor}">card</a>' for m in mks[:1]]
@@ -899,7 +945,7 @@ def chapter_equation_table(page: Page, live: Live, links: Links, counter: MathCo
                 for m in mks for ref in m.items("code")]
         checks = checks_for_equation(n, mks, live, links)
         rows.append(f"<tr><td>{n}</td><td>{'<br>'.join(where) or '–'}</td>"
-                    f"<td>{'<br>'.join(code) or '<span class=rb-missing>no eq marker yet</span>'}</td>"
+                    f"<td>{'<br>'.join(code) or elsewhere(n)}</td>"
                     f"<td>{'<br>'.join(checks) or '<span class=rb-missing>none</span>'}</td></tr>")
     rows += ["</tbody>", "</table>"]
     return "\n".join(rows)
@@ -929,30 +975,49 @@ def render_index(pages: list[Page], live: Live, links: Links, extra: list[tuple[
     for name, title in extra:
         lines.append(f"- [{title}]({name}.md)")
     for kind, count, label in (("eq", N_EQUATIONS, "Equations"), ("fig", N_FIGURES, "Figures")):
-        covered = 0
+        covered, mentioned = 0, 0
         body = []
         for n in range(1, count + 1):
-            cells = []
+            cells, mention_cells = [], []
             for p in pages:
+                starred = set()
                 for m in p.markers:
                     if m.kind == kind and m.number == n:
+                        starred.add(m.section[0])
+                        img = "".join(f' · <code>{html.escape(i)}</code>' for i in m.items("image"))
                         cells.append(f'<a href="{p.name}.html#{m.anchor}">★ {html.escape(p.name)}'
-                                     f'{" · " + html.escape(m.section[1]) if m.section[1] else ""}</a>')
+                                     f'{" · " + html.escape(m.section[1]) if m.section[1] else ""}</a>{img}')
                 for sid, stitle in p.where(kind, n):
+                    if sid in starred:
+                        continue  # the card's own section is listed once, starred
                     target = f"{p.name}.html#{sid}"
-                    cells.append(f'<a href="{target}">{html.escape(p.name)}'
-                                 f'{" · " + html.escape(stitle) if stitle else ""}</a>')
-            covered += bool(cells)
+                    mention_cells.append(f'<a href="{target}">{html.escape(p.name)}'
+                                         f'{" · " + html.escape(stitle) if stitle else ""}</a>')
+            if cells:
+                covered += 1
+            elif mention_cells:
+                mentioned += 1
+            if cells:
+                what = "<br>".join(cells + [f'<span class="rb-detail">also: {c}</span>' for c in mention_cells])
+            elif kind == "fig" and n in FIGURES_OUT_OF_SCOPE:
+                what = f'<span class=rb-missing>not redrawn: {html.escape(FIGURES_OUT_OF_SCOPE[n])}</span>'
+            elif mention_cells:
+                what = "<br>".join(mention_cells) + " <span class=rb-missing>(mentioned only, no card)</span>"
+            else:
+                what = '<span class=rb-missing>not covered yet</span>'
             checks = []
             if kind == "eq":
                 mks = [m for p in pages for m in p.markers if m.kind == "eq" and m.number == n]
                 checks = checks_for_equation(n, mks, live, links)
-            row = (f"<tr><td>{n}</td><td>{'<br>'.join(cells) or '<span class=rb-missing>not covered yet</span>'}</td>"
+            row = (f"<tr><td>{n}</td><td>{what}</td>"
                    + (f"<td>{'<br>'.join(checks) or '–'}</td>" if kind == "eq" else "") + "</tr>")
             body.append(row)
-        head = "<tr><th>#</th><th>chapter · section (★ = equation card)</th>" + ("<th>checks (live)</th>" if kind == "eq" else "") + "</tr>"
+        head = ("<tr><th>#</th><th>chapter · section (★ = " + ("equation card" if kind == "eq" else
+                "the book's figure for it, with its image") + ")</th>"
+                + ("<th>checks (live)</th>" if kind == "eq" else "") + "</tr>")
         lines += ["", f"## {label} of the notes {{#{label.lower()}}}", "",
-                  f"{covered} of {count} are covered by the chapters built here.", "",
+                  f"{covered} of {count} have a {'card' if kind == 'eq' else 'figure'} in the chapters built here"
+                  + (f"; {mentioned} more are only mentioned." if mentioned else "."), "",
                   f'<table class="rb-eqtable"><thead>{head}</thead><tbody>', *body, "</tbody></table>"]
     return "\n".join(lines) + "\n"
 
@@ -1017,8 +1082,62 @@ def log(msg: str) -> None:
     print(msg, flush=True)
 
 
+def source_digest(*extra: str, skip: tuple[str, ...] = ()) -> str:
+    """Hash of everything an executed chapter or the verification run can depend on here.
+
+    The Python sources of ``refimpl/`` and ``verification/``, ``pyproject.toml``, the
+    interpreter version and ``extra`` (a chapter's text, the verification arguments). Meshes
+    come from the read-only shared corpus and are not hashed.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for d in ("refimpl", "verification"):
+        for f in sorted((ROOT / d).rglob("*.py")):
+            if f.relative_to(ROOT).as_posix() in skip:
+                continue
+            h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update((ROOT / "pyproject.toml").read_bytes() if (ROOT / "pyproject.toml").is_file() else b"")
+    h.update(sys.version.encode())
+    for x in extra:
+        h.update(b"\0" + x.encode("utf-8"))
+    return h.hexdigest()[:32]
+
+
+class Cache:
+    """Results of chapter runs and of the verification run, keyed by :func:`source_digest`.
+
+    Opt-in (``--cache DIR`` or ``$REFIMPL_BOOK_CACHE``): a rebuild after an edit of one chapter's
+    prose re-executes that chapter only, and reuses the verification report while ``refimpl/``
+    and ``verification/`` are unchanged. Only successful results are stored.
+    """
+
+    def __init__(self, root: Path | None):
+        self.root = Path(root).resolve() if root else None
+
+    def chapter_get(self, ch: Chapter) -> dict | None:
+        if self.root is None:
+            return None
+        path = self.root / "chapters" / f"{ch.name}-{source_digest(ch.text)}.json"
+        return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+
+    def chapter_put(self, ch: Chapter, result: dict) -> None:
+        if self.root is None or not result.get("ok"):
+            return
+        d = self.root / "chapters"
+        d.mkdir(parents=True, exist_ok=True)
+        for old in d.glob(f"{ch.name}-*.json"):
+            old.unlink()
+        (d / f"{ch.name}-{source_digest(ch.text)}.json").write_text(json.dumps(result), encoding="utf-8")
+
+    def verification_dir(self, args: list[str]) -> Path | None:
+        # The suite never draws: a change of the figures module keeps its report.
+        return None if self.root is None else self.root / "verification" / source_digest(
+            *args, skip=("refimpl/plotting.py",))
+
+
 def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, verify_args: list[str],
-          timeout: int) -> dict:
+          timeout: int, cache: Cache | None = None) -> dict:
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     out, build_dir = out.resolve(), build_dir.resolve()
@@ -1066,8 +1185,18 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
              "--report", str(vdir), "--json", str(vdir / "selftest.json")]
     vdir.mkdir(parents=True, exist_ok=True)
     t_v = time.perf_counter()
-    vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
-                             env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cache = cache or Cache(None)
+    vcached = cache.verification_dir(verify_args)
+    if vcached is not None and (vcached / "verification.json").is_file():
+        shutil.rmtree(vdir)
+        shutil.copytree(vcached, vdir)
+        code = int((vcached / "exit-status").read_text().strip()) if (vcached / "exit-status").is_file() else 0
+        vproc = subprocess.Popen([sys.executable, "-c", f"raise SystemExit({code})"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)
+        log("  verification: reusing the cached report (refimpl/ and verification/ unchanged)")
+    else:
+        vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
+                                 env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     test_nodes = sorted({n for m in all_markers for n in m.items("test")})
     tproc = None
     junit = build_dir / "tests.xml"
@@ -1077,11 +1206,19 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     jupyter_dir = write_kernelspec(build_dir)
     results: dict[str, dict] = {}
+    to_run = []
+    for c in chapters:
+        hit = cache.chapter_get(c)
+        if hit is not None:
+            results[c.name] = hit
+            log(f"  cached   {c.rel:34s} (chapter, refimpl/ and verification/ unchanged)")
+        else:
+            to_run.append(c)
     with cf.ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         # Longest source first: with few workers, the long chapters should not start last.
         futs = {pool.submit(execute_chapter, str(c.path), c.text, str(build_dir / "work" / c.name),
                             str(jupyter_dir), timeout): c
-                for c in sorted(chapters, key=lambda c: -len(c.text))}
+                for c in sorted(to_run, key=lambda c: -len(c.text))}
         for fut in cf.as_completed(futs):
             c = futs[fut]
             try:
@@ -1090,6 +1227,7 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                 results[c.name] = {"ok": False, "seconds": 0.0, "cell": None, "cell_source": "",
                                    "ename": type(exc).__name__, "evalue": str(exc), "traceback": ""}
             r = results[c.name]
+            cache.chapter_put(c, r)
             log(f"  executed {c.rel:34s} {r['seconds']:6.1f} s  {'ok' if r['ok'] else 'FAILED'}")
     if any(not r["ok"] for r in results.values()):
         for proc in (vproc, tproc):  # the build stops: do not wait for the report or the tests
@@ -1121,6 +1259,10 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     if not (vdir / "verification.json").is_file():
         raise BuildError(f"the verification run (exit {vproc.returncode}) wrote no JSON:\n{vout[-3000:]}")
     vjson = json.loads((vdir / "verification.json").read_text(encoding="utf-8"))
+    vstore = cache.verification_dir(verify_args)
+    if vstore is not None and not (vstore / "verification.json").is_file():
+        shutil.copytree(vdir, vstore, dirs_exist_ok=True)
+        (vstore / "exit-status").write_text(f"{vproc.returncode}\n")
     live = Live(vjson["results"], registry, parse_junit(junit), vproc.returncode == 0)
     if not live.verification_ok:
         log("  WARNING: the verification suite reported failures; the report page shows them")
@@ -1131,9 +1273,15 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     t = time.perf_counter()
     links = Links()
     pages = []
+    cards: dict[int, tuple[str, str]] = {}
+    for c in chapters:
+        for m in markers[c.name]:
+            if m.kind == "eq":
+                cards.setdefault(m.number, (c.name, m.anchor))
+    BUILD_PATHS.update({str(build_dir), str(out)})
     for c in chapters:
         nb = nbformat.reads(results[c.name]["notebook"], as_version=4)
-        pages.append(render_chapter(c, nb, markers[c.name], live, links, src_dir))
+        pages.append(render_chapter(c, nb, markers[c.name], live, links, src_dir, cards))
     for p in pages:
         (src_dir / f"{p.name}.md").write_text(p.markdown + "\n", encoding="utf-8")
     extra: list[tuple[str, str]] = []
@@ -1193,9 +1341,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--verify-arg", action="append", default=[],
                     help="extra argument for python -m verification --quick (repeatable), e.g. --verify-arg=--check=face.*")
     ap.add_argument("--check", action="store_true", help="then load every page in headless Chromium (tools/check_book.py)")
+    ap.add_argument("--cache", type=Path, default=os.environ.get("REFIMPL_BOOK_CACHE") or None,
+                    help="reuse executed chapters and the verification report from DIR while their inputs "
+                         "are unchanged (default: $REFIMPL_BOOK_CACHE; none)")
     args = ap.parse_args(argv)
     try:
-        build(args.out, args.build_dir, args.chapter or discover_chapters(), args.jobs, args.verify_arg, args.timeout)
+        build(args.out, args.build_dir, args.chapter or discover_chapters(), args.jobs, args.verify_arg, args.timeout,
+              Cache(args.cache))
     except BuildError as exc:
         print(f"book build error: {exc}", file=sys.stderr)
         return 1
