@@ -20,3 +20,7 @@ except ImportError:  # pragma: no cover - only while refimpl/scalar.py does not 
 from . import face  # noqa: E402,F401  (face-based fields, notes Part I; chapter 01)
 from . import vertex  # noqa: E402,F401  (vertex-based fields, notes Part III; chapter 03)
 from . import edge  # noqa: E402,F401  (edge-based fields / DEC, notes Part II; chapter 02)
+from . import intrinsic  # noqa: E402,F401  (intrinsic Delaunay flips: circumcentric operators on any mesh)
+from .intrinsic import intrinsic_delaunay  # noqa: E402,F401
+
+__all__ += ["intrinsic_delaunay"]

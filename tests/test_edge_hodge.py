@@ -128,16 +128,31 @@ def test_sphere_has_no_harmonic_part():
 
 
 def test_indefinite_star_is_reported(shared_meshes):
+    """(Issue 17: the circumcentric decomposition and orthonormal harmonic basis used to be
+    refused here because single entries of ⋆1 are ≤ 0; both are defined, since the harmonic
+    Gram matrix Hᵀ⋆1H is positive definite, and are now computed: the refusal is tested where
+    the Gram matrix is indefinite, in tests/test_intrinsic.py.)"""
     m = TriMesh.from_file(shared_meshes / "3holes.off")  # genus 3, not Delaunay
     s1 = E.star1(m).diagonal()
     assert (s1 <= 0).sum() > 0
-    with pytest.raises(E.IndefiniteHodgeStarError):
-        E.hodge_decomposition(m, np.zeros(m.n_edges))
-    with pytest.raises(E.IndefiniteHodgeStarError):
-        E.harmonic_basis(m, orthonormal=True)
-    # the barycentric star is always positive: the decomposition works
     rng = np.random.default_rng(0)
     c = rng.normal(size=m.n_edges)
+    Hc = E.harmonic_basis(m, orthonormal=True)
+    assert Hc.shape[1] == 6
+    assert np.abs(Hc.T @ (s1[:, None] * Hc) - np.eye(6)).max() <= 1e-12
+    dc = E.hodge_decomposition(m, c)
+    scale = (abs(E.d0(m)).T @ np.abs(s1 * c)).max()
+    assert np.abs(E.d1(m) @ dc.harmonic).max() <= 1e-12 * np.abs(c).max()
+    assert np.abs(E.d0(m).T @ (s1 * dc.harmonic)).max() <= 1e-12 * scale
+    assert np.abs(E.d0(m).T @ (s1 * dc.coexact)).max() <= 1e-12 * scale
+    # co-exact = ⋆1⁻¹ d1ᵀ ⋆2 β where ⋆1 ≠ 0: ⋆1 coexact = d1ᵀ (β / |t|) on every edge
+    gam = dc.beta / np.asarray(m.face_areas)
+    assert np.abs(s1 * dc.coexact - E.d1(m).T @ gam).max() <= 1e-10 * np.abs(s1 * c).max()
+    assert np.abs(dc.exact - E.d0(m) @ dc.alpha).max() <= 1e-12 * np.abs(c).max()
+    assert np.abs(dc.exact + dc.coexact + dc.harmonic - c).max() <= 1e-12 * np.abs(c).max()
+    assert np.abs(dc.harmonic - Hc @ (Hc.T @ (s1 * dc.harmonic))).max() \
+        <= 1e-10 * np.abs(dc.harmonic).max()
+    # the barycentric star is always positive: the decomposition works
     dec = E.hodge_decomposition(m, c, kind="barycentric")
     # (exact + coexact + harmonic = c holds by construction: h is the remainder.) What can
     # fail: the remainder is closed and co-closed, lies in the span of the 6 harmonic basis

@@ -15,7 +15,8 @@ Hodge stars are diagonal CSR matrices ("ratio of dual to primal volume"), in thr
 
 * ``"circumcentric"``: the DEC stars of the notes, ``⋆0 = |v*|`` (signed Voronoi areas),
   ``⋆1 = |e*|/|e| = (cot α + cot β)/2`` (one cotangent on a boundary edge), ``⋆2 = 1/|t|``.
-  Can be zero or negative on non-Delaunay meshes (then it is not an inner product).
+  Can be zero or negative on non-Delaunay meshes (then it is not an inner product);
+  positive on the intrinsic Delaunay triangulation (:func:`refimpl.intrinsic_delaunay`).
 * ``"barycentric"``: ``⋆0 = a_i`` (a third of the one-ring area), ``⋆1 = 2 a_e / |e|²`` with
   ``a_e`` a third of the areas of the faces at e (the notes' lumped edge area; the dual edge
   length ``2 a_e/|e|`` makes ``½|e||e*| = a_e``), ``⋆2 = 1/|t|``. Always positive.
@@ -32,7 +33,7 @@ import scipy.sparse as sps
 from .errors import IndefiniteHodgeStarError
 
 __all__ = ["d0", "d1", "star0", "star1", "star2", "delta1", "delta2", "STAR_KINDS",
-           "diagonal", "check_positive"]
+           "diagonal", "check_positive", "check_invertible", "star_rounding", "STAR_RTOL"]
 
 STAR_KINDS = ("circumcentric", "barycentric")
 STAR1_KINDS = STAR_KINDS + ("whitney",)
@@ -146,15 +147,57 @@ def star2(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
     return diagonal(1.0 / np.asarray(mesh.face_areas))
 
 
-def check_positive(values: np.ndarray, what: str) -> None:
-    """Raise :class:`IndefiniteHodgeStarError` if a diagonal star has entries ≤ 0."""
-    bad = np.flatnonzero(~(values > 0))
+#: Entries of a diagonal star within ``STAR_RTOL`` × (the sum of the absolute values of the
+#: terms that make it) of zero are zero to rounding: e.g. ⋆1 on the diagonal of a cyclic quad,
+#: ``(cot α + cot β)/2`` with ``α + β = π`` in exact arithmetic.
+STAR_RTOL = 16 * np.finfo(np.float64).eps
+
+REMEDY = ("refimpl.intrinsic_delaunay(mesh) returns the intrinsic Delaunay triangulation of the "
+          "same surface, on which every circumcentric star is positive (or use "
+          "kind='barycentric')")
+
+
+def star_rounding(mesh, degree: int, kind: str = "circumcentric") -> np.ndarray:
+    """Per-entry rounding scale of the diagonal ⋆0 (degree 0) or ⋆1 (degree 1):
+    ``STAR_RTOL`` × the sum of |terms| (½ Σ |cot| for ⋆1; the barycentric area for ⋆0, whose
+    terms are bounded by it up to a constant); entries with ``|x| ≤`` this are zero."""
+    if kind != "circumcentric":
+        return np.zeros(mesh.n_vertices if degree == 0 else mesh.n_edges)
+    if degree == 0:
+        return STAR_RTOL * np.asarray(mesh.barycentric_areas)
+    fe = np.asarray(mesh.face_edges).ravel()
+    return STAR_RTOL * 0.5 * np.bincount(fe, weights=np.abs(np.asarray(mesh.cotangents)).ravel(),
+                                         minlength=mesh.n_edges)
+
+
+def _refuse(values, bad, tol, what, need):
+    neg = int((values[bad] < -tol[bad]).sum())
+    shown = ", ".join(map(str, bad[:8].tolist())) + (" ..." if len(bad) > 8 else "")
+    raise IndefiniteHodgeStarError(
+        f"{what} has {len(bad)} entries {need} ({neg} negative, {len(bad) - neg} zero to "
+        f"rounding; elements {shown}). The circumcentric stars are not positive on "
+        f"non-Delaunay meshes: {REMEDY}.", bad)
+
+
+def check_positive(values: np.ndarray, what: str, tol=0.0) -> None:
+    """Raise :class:`IndefiniteHodgeStarError` if a diagonal star has entries ``≤ tol`` (an
+    inner product is needed: entries within rounding of zero, ``|x| ≤ tol``, count as 0)."""
+    values = np.asarray(values)
+    tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), values.shape)
+    bad = np.flatnonzero(~(values > tol))
     if len(bad):
-        shown = ", ".join(map(str, bad[:8].tolist())) + (" ..." if len(bad) > 8 else "")
-        raise IndefiniteHodgeStarError(
-            f"{what} has {len(bad)} entries <= 0 (elements {shown}): it cannot be inverted. "
-            "The circumcentric star is indefinite on non-Delaunay meshes; use "
-            "kind='barycentric' or a Delaunay mesh.", bad)
+        _refuse(values, bad, tol, what, "<= 0")
+
+
+def check_invertible(values: np.ndarray, what: str, tol=0.0) -> None:
+    """Raise :class:`IndefiniteHodgeStarError` if a diagonal star has entries that are zero to
+    rounding (``|x| ≤ tol``) or not finite: the only case in which its inverse does not exist.
+    Negative entries are invertible (the adjoints are then taken in an indefinite form)."""
+    values = np.asarray(values)
+    tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), values.shape)
+    bad = np.flatnonzero(~(np.abs(values) > tol))
+    if len(bad):
+        _refuse(values, bad, tol, what, "that are zero (not invertible)")
 
 
 def delta1(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
@@ -163,10 +206,12 @@ def delta1(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
     The L2 adjoint of d0: ``⟨d0 f, c⟩_⋆1 = ⟨f, δ1 c⟩_⋆0``. With these signs ``δ1 ∘ d0 =
     ⋆0⁻¹ L`` (L the PSD cotan Laplacian), i.e. δ1 is **minus** the divergence (it is
     ``δ = −∇·``, positive at sinks, as in notes Part II §4.2). Raises
-    :class:`IndefiniteHodgeStarError` if ⋆0 has entries ≤ 0.
+    :class:`IndefiniteHodgeStarError` if ⋆0 has entries that are zero to rounding (negative
+    entries, near very obtuse triangles, are inverted: δ1 is then the adjoint in the indefinite
+    form ⋆0; on the intrinsic Delaunay mesh every entry is positive).
     """
     s0 = star0_diagonal(mesh, kind)
-    check_positive(s0, f"{kind} star0")
+    check_invertible(s0, f"{kind} star0", star_rounding(mesh, 0, kind))
     s1 = star1_diagonal(mesh, kind)
     return (diagonal(1.0 / s0) @ d0(mesh).T.tocsr() @ diagonal(s1)).tocsr()
 
@@ -176,8 +221,10 @@ def delta2(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
 
     The L2 adjoint of d1: ``⟨d1 c, β⟩_⋆2 = ⟨c, δ2 β⟩_⋆1``. ``δ2 β`` is the rotated gradient
     of the dual 0-form β/|t| (a co-exact, divergence-free 1-form). Raises
-    :class:`IndefiniteHodgeStarError` if ⋆1 has entries ≤ 0.
+    :class:`IndefiniteHodgeStarError` if ⋆1 has entries that are zero to rounding (a right
+    angle opposite a boundary edge, a cyclic hinge); negative entries (non-Delaunay edges) are
+    inverted.
     """
     s1 = star1_diagonal(mesh, kind)
-    check_positive(s1, f"{kind} star1")
+    check_invertible(s1, f"{kind} star1", star_rounding(mesh, 1, kind))
     return (diagonal(1.0 / s1) @ d1(mesh).T.tocsr() @ star2(mesh)).tocsr()

@@ -99,7 +99,7 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.csgraph import dijkstra
 
-from .dec import d1, diagonal, star0_diagonal
+from .dec import check_positive, d1, diagonal, star0_diagonal, star_rounding
 from .errors import FormShapeError, FreeNullSpaceError, SingularDesignError
 from ..linalg import NotPositiveDefiniteError, spd_factor
 from .hodge import harmonic_basis, harmonic_dimension, sparse_lu
@@ -573,6 +573,9 @@ def design(mesh, s=None, r=None, constraints: Constraints | None = None,
     # §4.2 zero-mean corrections, where the divergence theorem constrains the data
     s0 = star0_diagonal(mesh, kind)
     div_at = ~bv if bc in ("normal", "angle") else np.ones(nV, bool)
+    # the energy ‖δc − s‖²_⋆0 is bounded below only for ⋆0 > 0 where δc is measured
+    check_positive(s0[div_at], f"{kind} star0 (design energy, where the divergence is measured)",
+                   star_rounding(mesh, 0, kind)[div_at])
     s_in = np.where(div_at, s, 0.0)
     s_mean, shift = _zero_mean(s_in, comp_v, np.where(div_at, s0, 0.0),
                                np.ones(len(comp_b), bool) if bc == "tangential" else ~comp_b)

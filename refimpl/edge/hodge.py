@@ -19,8 +19,13 @@ Null spaces are handled explicitly: singular Poisson systems (constants per comp
 potential is then **projected** to zero mean (α: unweighted mean over the component's free
 vertices; β: Σ_t β_t = 0 per component, β being defined up to a constant density). No
 regularization shift is ever added. The inner product is the diagonal ⋆1 of ``kind``; it must
-be positive (:class:`~refimpl.edge.IndefiniteHodgeStarError` otherwise — the circumcentric
-star fails on non-Delaunay meshes, use ``kind="barycentric"`` there).
+be an inner product on the harmonic fields. Where the circumcentric ⋆1 has entries ≤ 0
+(non-Delaunay edges; cyclic hinges, zero to rounding) the decomposition is still defined when the
+vertex Poisson system is definite (it is the P1 stiffness matrix, always) and the harmonic Gram
+matrix Hᵀ⋆1H is positive definite; it is then computed without ⋆1⁻¹ (see
+:func:`hodge_decomposition`). :class:`~refimpl.edge.IndefiniteHodgeStarError` is raised only when
+the Gram matrix is not positive definite, naming the remedy: the intrinsic Delaunay mesh
+(:func:`refimpl.intrinsic_delaunay`), on which the circumcentric ⋆1 is positive.
 """
 
 from __future__ import annotations
@@ -33,8 +38,8 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.sparse.linalg import splu
 
 from ..linalg import spd_factor
-from .dec import check_positive, d0, d1, diagonal, star1_diagonal
-from .errors import EdgeFormError, FormShapeError
+from .dec import REMEDY, d0, d1, diagonal, star1_diagonal, star_rounding
+from .errors import EdgeFormError, FormShapeError, IndefiniteHodgeStarError
 from .laplacian import check_boundary
 
 __all__ = ["HodgeDecomposition", "hodge_decomposition", "harmonic_basis",
@@ -212,18 +217,32 @@ def harmonic_basis(mesh, boundary: str = "tangential", kind: str = "circumcentri
     vertices (divergence-free; all vertices for ``"tangential"``, interior ones for
     ``"normal"``, where h also vanishes on boundary edges). Units: the generators carry
     period 1 on their edge (dimensionless line integrals). With ``orthonormal=True`` the
-    columns are orthonormal in ⟨a, b⟩ = aᵀ ⋆1 b (requires ⋆1 > 0); with False the ⋆1 of
-    ``kind`` is only used to project (works even if ⋆1 is indefinite).
+    columns are orthonormal in ⟨a, b⟩ = aᵀ ⋆1 b, which needs only the Gram matrix
+    ``G = Hᵀ ⋆1 H`` (k × k) to be positive definite, whatever the sign of single entries of
+    ⋆1; otherwise :class:`~refimpl.edge.IndefiniteHodgeStarError` names the remedy. With False
+    the ⋆1 of ``kind`` is only used to project.
     """
     s1 = star1_diagonal(mesh, kind)
     Z = cohomology_generators(mesh, boundary)
     H = _project_harmonic(mesh, Z, boundary, s1)
     if orthonormal and H.shape[1]:
-        check_positive(s1, f"{kind} star1")
-        G = H.T @ (s1[:, None] * H)
-        Lc = np.linalg.cholesky(G)
-        H = np.linalg.solve(Lc, H.T).T
+        H = _orthonormalize(H, s1, kind)
     return H
+
+
+def _orthonormalize(H, s1, kind):
+    """H Lᶜ⁻ᵀ with G = Hᵀ⋆1H = Lᶜ Lᶜᵀ; refuses when G is not positive definite."""
+    G = H.T @ (s1[:, None] * H)
+    G = 0.5 * (G + G.T)
+    try:
+        Lc = np.linalg.cholesky(G)
+    except np.linalg.LinAlgError:
+        ev = np.linalg.eigvalsh(G)
+        raise IndefiniteHodgeStarError(
+            f"the harmonic Gram matrix Hᵀ⋆1H of the {kind} star is not positive definite "
+            f"(eigenvalues {ev.min():.3g} ... {ev.max():.3g}): ⋆1 is not an inner product on the "
+            f"harmonic 1-forms of this mesh; {REMEDY}.", np.flatnonzero(s1 <= 0)) from None
+    return np.linalg.solve(Lc, H.T).T
 
 
 @dataclass(frozen=True)
@@ -260,6 +279,14 @@ def hodge_decomposition(mesh, c, boundary: str = "tangential",
     α solves ``L α = d0ᵀ ⋆1 c`` (L = d0ᵀ ⋆1 d0, the cotan Laplacian for the circumcentric
     star); with γ = ⋆2 β, ``(d1 ⋆1⁻¹ d1ᵀ) γ = d1 c``; h is the remainder, which is then
     curl- and divergence-free up to rounding.
+
+    Where ⋆1 (on the edges of the decomposition) has entries ≤ 0 to rounding, ⋆1⁻¹ does not
+    give a definite system, and the same decomposition is computed without it: h is the
+    ⋆1-orthogonal projection of ``c − dα`` on the harmonic basis (needs Hᵀ⋆1H positive
+    definite, :func:`harmonic_basis`), the co-exact part is the rest ``r = c − dα − h``, and γ
+    solves ``d1ᵀ γ = ⋆1 r`` (consistent: ⋆1 r is orthogonal to the closed forms
+    dα + span H = ker d1) through the combinatorial face Laplacian ``(d1 d1ᵀ) γ = d1 ⋆1 r``;
+    the residual of ``d1ᵀγ = ⋆1 r`` is checked.
     """
     import time
 
@@ -274,7 +301,7 @@ def hodge_decomposition(mesh, c, boundary: str = "tangential",
         raise FormShapeError("c has non-finite entries")
     edge_ok, vert_ok = _setup(mesh, boundary)
     s1 = star1_diagonal(mesh, kind)
-    check_positive(s1[edge_ok], f"{kind} star1")
+    positive = bool(np.all(s1[edge_ok] > star_rounding(mesh, 1, kind)[edge_ok]))
     comp_v, comp_f, has_b = _components_flags(mesh)
     area = np.asarray(mesh.face_areas)
     c_in = np.where(edge_ok, c, 0.0)
@@ -284,7 +311,8 @@ def hodge_decomposition(mesh, c, boundary: str = "tangential",
     L = (D0.T @ diagonal(s1) @ D0).tocsr()
     sing_v = np.ones(len(has_b), bool) if boundary == "tangential" else ~has_b
     D1 = d1(mesh)[:, edge_ok]
-    K = (D1 @ diagonal(1.0 / s1[edge_ok]) @ D1.T).tocsr()
+    if positive:
+        K = (D1 @ diagonal(1.0 / s1[edge_ok]) @ D1.T).tocsr()
     sec = {"setup": time.perf_counter() - t_start}
     a_free = solve_pinned(L, D0.T @ (s1 * c_in), comp_v[vert_ok], sing_v, sec, "vertex")
     cv = comp_v[vert_ok]
@@ -296,14 +324,35 @@ def hodge_decomposition(mesh, c, boundary: str = "tangential",
     exact = D0 @ a_free
     # co-exact part
     sing_f = ~has_b if boundary == "tangential" else np.ones(len(has_b), bool)
-    gamma = solve_pinned(K, D1 @ c_in[edge_ok], comp_f, sing_f, sec, "face")
+    if positive:
+        gamma = solve_pinned(K, D1 @ c_in[edge_ok], comp_f, sing_f, sec, "face")
+    else:
+        gamma, rest = _coexact_potential(mesh, boundary, kind, s1, edge_ok, D1, c_in - exact,
+                                         comp_f, sing_f, sec)
     beta = area * gamma
     tot = np.bincount(comp_f, weights=beta, minlength=len(has_b))
     A = np.bincount(comp_f, weights=area, minlength=len(has_b))
     beta = beta - np.where(sing_f[comp_f], (tot / A)[comp_f] * area, 0.0)
     coexact = np.zeros(mesh.n_edges)
-    coexact[edge_ok] = (D1.T @ gamma) / s1[edge_ok]
+    coexact[edge_ok] = (D1.T @ gamma) / s1[edge_ok] if positive else rest[edge_ok]
     harmonic = c_in - exact - coexact
     sec["total"] = time.perf_counter() - t_start
     return HodgeDecomposition(exact, coexact, harmonic, alpha, beta, boundary_part,
                               boundary, kind, sec)
+
+
+def _coexact_potential(mesh, boundary, kind, s1, edge_ok, D1, r0, comp_f, sing_f, sec):
+    """γ with d1ᵀγ = ⋆1 (r0 − h) on the decomposition's edges, h the ⋆1-projection of r0 on the
+    harmonic 1-forms (the ⋆1⁻¹-free route of :func:`hodge_decomposition`)."""
+    H = harmonic_basis(mesh, boundary, kind=kind, orthonormal=True)
+    r = r0 - H @ (H.T @ (s1 * r0)) if H.shape[1] else r0
+    rhs = s1[edge_ok] * r[edge_ok]
+    K0 = (D1 @ D1.T).tocsr()
+    gamma = solve_pinned(K0, D1 @ rhs, comp_f, sing_f, sec, "face")
+    res = np.abs(D1.T @ gamma - rhs).max(initial=0.0)
+    scale = np.abs(s1[edge_ok] * r0[edge_ok]).max(initial=0.0)
+    if not np.isfinite(res) or res > 1e-8 * max(scale, 1e-300):
+        raise IndefiniteHodgeStarError(
+            f"the co-exact part is not determined with the {kind} star (residual {res:.2e} of "
+            f"d1ᵀγ = ⋆1 r): {REMEDY}.", np.flatnonzero(s1 <= 0))
+    return gamma, r

@@ -71,8 +71,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from .dec import (check_positive, d0, d1, diagonal, star0_diagonal,
-                  star1_diagonal)
+from .dec import (check_invertible, d0, d1, diagonal, star0_diagonal, star1_diagonal,
+                  star_rounding)
 
 __all__ = ["hodge_laplacian_1", "BOUNDARY_CONDITIONS", "boundary_flux",
            "integrated_codifferential"]
@@ -267,8 +267,8 @@ def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangen
     0.25–0.34 s; level 8, 1.3M faces: 4.1 s vs 2.6 s), so the products stay the default and
     the direct path serves as an independent check of the stencil.
 
-    Raises :class:`~refimpl.edge.IndefiniteHodgeStarError` if ⋆0 has entries ≤ 0 on the
-    vertices whose divergence is measured.
+    Raises :class:`~refimpl.edge.IndefiniteHodgeStarError` if ⋆0 has entries that are zero
+    to rounding on the vertices whose divergence is measured (⋆0⁻¹ does not exist there).
     """
     check_boundary(boundary)
     if method not in ("direct", "triple"):
@@ -276,7 +276,8 @@ def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangen
     bnd = boundary if np.asarray(mesh.is_boundary_edge).any() else "tangential"
     D, keep = integrated_codifferential(mesh, kind, bnd)
     s0 = star0_diagonal(mesh, kind)
-    check_positive(s0[keep], f"{kind} star0 (on the vertices where the divergence is measured)")
+    check_invertible(s0[keep], f"{kind} star0 (on the vertices where the divergence is measured)",
+                     star_rounding(mesh, 0, kind)[keep])
     inv0 = np.where(keep, 1.0 / np.where(keep, s0, 1.0), 0.0)
     nE = mesh.n_edges
     area = np.asarray(mesh.face_areas)

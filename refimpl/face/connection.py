@@ -118,15 +118,34 @@ def levi_civita_connection(mesh) -> np.ndarray:
     the hinge map (notes Part I §6, Fig. 4), per dual edge ``L → R`` (module docstring):
     ``ρ_e = arg_R(t) − arg_L(t)`` for the unit edge direction ``t``; ``z_R = exp(iρ_e) z_L``."""
     ie = interior_edges(mesh)
+    ef = np.asarray(mesh.edge_faces)[ie]
+    if getattr(mesh, "is_intrinsic", False):
+        return _intrinsic_connection(mesh, ie, ef)
     t = np.asarray(mesh.edge_vectors)[ie]
     t = t / np.asarray(mesh.edge_lengths)[ie, None]
-    ef = np.asarray(mesh.edge_faces)[ie]
     fr = np.asarray(mesh.face_frames)  # (nF, 2, 3)
     theta = []
     for side in (0, 1):  # the two faces of the hinge, not a loop over elements
         frs = fr[ef[:, side]]
         theta.append(np.arctan2(np.einsum("ec,ec->e", frs[:, 1], t),
                                 np.einsum("ec,ec->e", frs[:, 0], t)))
+    return wrap_angle(theta[1] - theta[0])
+
+
+def _intrinsic_connection(mesh, ie, ef):
+    """ρ_e of an intrinsic mesh (edge lengths only): the same formula with each face's frame
+    taken in its own isometric layout (``mesh.face_layouts``: corner 0 at the origin, corner 1
+    on +x, i.e. ``e1`` along corner 0 → corner 1 as the embedded face frames), and ``t`` the
+    canonical direction i → j of the edge in that layout."""
+    P = np.asarray(mesh.face_layouts)[:, :, :2]
+    loc = np.asarray(mesh.edge_local_index)[ie]
+    sg = np.asarray(mesh.face_edge_signs)
+    theta = []
+    for side in (0, 1):  # the two faces of the hinge, not a loop over elements
+        f, k = ef[:, side], loc[:, side]
+        a, b = P[f, (k + 1) % 3], P[f, (k + 2) % 3]  # local edge k runs corner k+1 -> k+2
+        t = (b - a) * sg[f, k][:, None]
+        theta.append(np.arctan2(t[:, 1], t[:, 0]))
     return wrap_angle(theta[1] - theta[0])
 
 

@@ -295,7 +295,12 @@ def dual_edge_weights(mesh) -> np.ndarray:
     between the two circumcentres on the unfolded hinge). ``Σ_e w_e |Δψ_e|²`` then approximates
     ``∫ |∇ψ|² dA`` for face values ``ψ`` sampled at circumcentres. Raises
     :class:`ConnectionError_` when ``cot α + cot β ≤ 0`` (a non-Delaunay edge: the circumcentres
-    are in the wrong order and the weight is not defined)."""
+    are in the wrong order, the weight is negative and the energy indefinite) or is zero to
+    rounding (a cyclic hinge: the two circumcentres coincide, the weight is infinite). The
+    remedy is the intrinsic Delaunay triangulation of the same surface,
+    :func:`refimpl.intrinsic_delaunay` (or :func:`refimpl.intrinsic.smoothest_field`, which
+    solves there and reads the field back); the uniform weights converge to another energy
+    (errata E51)."""
     _require_mesh(mesh)
     ie = interior_edges(mesh)
     s = np.zeros(mesh.n_edges)
@@ -303,10 +308,14 @@ def dual_edge_weights(mesh) -> np.ndarray:
     s = s[ie]
     bad = np.flatnonzero(s <= 1e-12)
     if len(bad):
+        neg = int((s[bad] < 0).sum())
         raise ConnectionError_(f"{len(bad)} interior edges are not locally Delaunay "
-                               f"(cot α + cot β ≤ 0, e.g. edge {ie[bad[0]]}); the dual-edge "
-                               "weight |e|/|e*| is undefined. Use weights='uniform' or a "
-                               "Delaunay remesh.")
+                               f"(cot α + cot β ≤ 0: {neg} negative, {len(bad) - neg} zero to "
+                               f"rounding; e.g. edge {ie[bad[0]]}); the dual-edge weight "
+                               "|e|/|e*| does not exist there. refimpl.intrinsic_delaunay(mesh) "
+                               "gives the intrinsic Delaunay mesh of the same surface, where "
+                               "it does (refimpl.intrinsic.smoothest_field solves there and "
+                               "reads the field back on this mesh).")
     return 2.0 / s
 
 
