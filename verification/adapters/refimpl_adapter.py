@@ -163,5 +163,11 @@ class RefimplAdapter(Implementation):
         except self._refimpl.face.ConnectionError_:
             return "uniform"
 
+    def intrinsic_delaunay(self, V, F):
+        """(F_idt, lengths per canonical edge of F_idt): refimpl.intrinsic_delaunay of (V, F),
+        for the intrinsic.* checks."""
+        idt, _ = self._refimpl.intrinsic_delaunay(self.mesh(V, F))
+        return np.asarray(idt.F), np.asarray(idt.edge_lengths)
+
     def face_field_indices(self, V, F, field, n: int):
         return self._refimpl.face.index_numerators(self.mesh(V, F), field, n)

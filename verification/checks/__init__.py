@@ -13,7 +13,7 @@ from __future__ import annotations
 import fnmatch
 
 from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
-from . import face_connection, findings, flat_torus
+from . import face_connection, findings, flat_torus, intrinsic
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -27,6 +27,7 @@ ALL_CHECKS: list[Check] = [
     *vertex.CHECKS,
     *closed_form.CHECKS,
     *flat_torus.CHECKS,
+    *intrinsic.CHECKS,
     *findings.CHECKS,
 ]
 
