@@ -446,8 +446,10 @@ def one_form_to_input(mesh, idt, record: FlipRecord, c) -> np.ndarray:
     c = np.asarray(c, dtype=np.float64)
     if c.shape != (idt.n_edges,):
         raise ValueError(f"c must have shape ({idt.n_edges},)")
-    ef = np.asarray(mesh.edge_faces)[:, 0]
-    el = np.asarray(mesh.edge_local_index)[:, 0]
+    side = (np.asarray(mesh.edge_faces)[:, 0] < 0).astype(np.int64)  # a face of the edge
+    ar = np.arange(mesh.n_edges)
+    ef = np.asarray(mesh.edge_faces)[ar, side]
+    el = np.asarray(mesh.edge_local_index)[ar, side]
     nE = mesh.n_edges
     bary = np.full((nE, 3), 0.5)
     bary[np.arange(nE), el] = 0.0
