@@ -65,12 +65,14 @@ __all__ = ["FlipRecord", "intrinsic_delaunay", "is_delaunay", "delaunay_defect",
            "locate", "face_field_to_input", "one_form_to_input", "smoothest_field"]
 
 #: Relative tolerance of the Delaunay test: an edge is non-Delaunay iff
-#: ``cot α + cot β < −DELAUNAY_RTOL · (|cot α| + |cot β|)`` -- a few ulps of the terms summed,
-#: so that cyclic quads (sum 0 in exact arithmetic) are neither flipped back and forth nor
-#: counted as non-Delaunay.
+#: ``cot α + cot β < −DELAUNAY_RTOL · (σ_f + σ_g)``, ``σ = (l0² + l1² + l2²)/(4|t|)`` the sum of
+#: the absolute terms of ``cot = (l_p² + l_q² − l_k²)/(4|t|)`` in each face -- a few ulps of
+#: what the cotangents are computed from, so that cyclic quads (sum 0 in exact arithmetic, e.g.
+#: the rectangles of a torus of revolution) are neither flipped back and forth nor counted as
+#: non-Delaunay.
 DELAUNAY_RTOL = 16 * np.finfo(np.float64).eps
 
-MAX_ROUNDS = 100_000  # a guard: the algorithm terminates (Bobenko–Springborn) long before
+MAX_ROUNDS = 10_000  # a guard: the algorithm terminates (Bobenko–Springborn) long before
 
 
 @dataclass(frozen=True)
@@ -121,13 +123,23 @@ def delaunay_defect(mesh) -> np.ndarray:
     return np.bincount(fe, weights=np.asarray(mesh.cotangents).ravel(), minlength=mesh.n_edges)
 
 
+def cot_rounding_scale(L: np.ndarray) -> np.ndarray:
+    """(nF,) ``σ = (l0² + l1² + l2²)/(4|t|)`` from the corner lengths (nF, 3): the sum of the
+    absolute terms of every corner cotangent of the face, so a cotangent computed in floating
+    point is exact to a few ulps of σ (dimensionless, ≥ √3)."""
+    l2 = L * L
+    return l2.sum(axis=1) / (4.0 * G.face_areas_from_lengths(l2))
+
+
 def is_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL) -> np.ndarray:
     """(nE,) bool: True where the interior edge is locally Delaunay to rounding,
-    ``cot α + cot β ≥ −rtol · (|cot α| + |cot β|)``; boundary edges are True (not flippable)."""
-    fe = np.asarray(mesh.face_edges).ravel()
+    ``cot α + cot β ≥ −rtol · (σ_f + σ_g)`` (:data:`DELAUNAY_RTOL`); boundary edges are True
+    (never flipped)."""
+    fe = np.asarray(mesh.face_edges)
     cot = np.asarray(mesh.cotangents).ravel()
-    s = np.bincount(fe, weights=cot, minlength=mesh.n_edges)
-    scale = np.bincount(fe, weights=np.abs(cot), minlength=mesh.n_edges)
+    s = np.bincount(fe.ravel(), weights=cot, minlength=mesh.n_edges)
+    sig = np.repeat(cot_rounding_scale(_corner_lengths(mesh)), 3)
+    scale = np.bincount(fe.ravel(), weights=sig, minlength=mesh.n_edges)
     return (s >= -rtol * scale) | np.asarray(mesh.is_boundary_edge)
 
 
@@ -213,11 +225,12 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
     rounds = 0
     while True:
         cot = _cot(L).ravel()
+        sig = cot_rounding_scale(L)
         inner = (twin > hes)
         h = hes[inner]
         t = twin[inner]
         s = cot[h] + cot[t]
-        bad = s < -rtol * (np.abs(cot[h]) + np.abs(cot[t]))
+        bad = s < -rtol * (sig[h // 3] + sig[t // 3])
         h, t, s = h[bad], t[bad], s[bad]
         if len(h) == 0:
             break

@@ -313,3 +313,58 @@ def test_convergence_on_non_delaunay_spheres():
         Context(None, quick=True), create("refimpl"), {"n": 4})
     assert r4.status == "pass", r4.message
     assert np.allclose(r4.details["rel_error"], f4, rtol=1e-6)
+
+
+def test_cyclic_quads_are_zero_to_rounding():
+    """Torus of revolution, 16 × 32 rectangles split by a diagonal (issue 17): every diagonal
+    has cot α + cot β = 0 in exact arithmetic (278 computed ≤ 0, down to −8e-16). They are
+    Delaunay to rounding (no flip, no cycling), the harmonic basis and the decomposition are
+    computed, and what is really undefined (⋆1⁻¹, the infinite face weights) is refused
+    saying so."""
+    m = families.torus(R=2.0, r=1.0, n_major=32, n_minor=16)
+    s1 = E.star1(m).diagonal()
+    assert (s1 <= 0).sum() > 200 and s1.min() > -1e-15
+    idt, rec = intrinsic_delaunay(m)
+    assert rec.n_flips == 0 and is_delaunay(m).all()
+    H = E.harmonic_basis(m)
+    assert np.abs(H.T @ (s1[:, None] * H) - np.eye(2)).max() <= 1e-12
+    c = np.random.default_rng(1).normal(size=m.n_edges)
+    dec = E.hodge_decomposition(m, c)
+    assert np.abs(dec.exact + dec.coexact + dec.harmonic - c).max() <= 1e-12 * np.abs(c).max()
+    assert np.abs(E.d1(m) @ dec.harmonic).max() <= 1e-10
+    assert np.abs(E.d0(m).T @ (s1 * dec.harmonic)).max() <= 1e-10
+    with pytest.raises(E.IndefiniteHodgeStarError, match="0 negative, 512 zero to rounding"):
+        E.delta2(m)
+    with pytest.raises(face.ConnectionError_, match="0 negative, 512 zero to rounding") as info:
+        face.dual_edge_weights(m)
+    assert "uniform" not in str(info.value) and "cocircular" in str(info.value)
+
+
+@pytest.mark.parametrize("boundary", ["tangential", "normal"])
+def test_star_inverse_free_decomposition_is_the_same_decomposition(monkeypatch, boundary,
+                                                                    shared_meshes):
+    """The route taken where ⋆1 ≤ 0 (no ⋆1⁻¹) gives the decomposition of the ⋆1⁻¹ route on a
+    mesh where both apply (forced by declaring every entry 'zero to rounding')."""
+    import refimpl.edge.hodge as Hm
+
+    m = (families.annulus(n_rings=6) if boundary == "normal"
+         else intrinsic_delaunay(TriMesh.from_file(shared_meshes / "3holes.off"))[0])
+    c = np.random.default_rng(2).normal(size=m.n_edges)
+    used = ~np.asarray(m.is_boundary_edge) if boundary == "normal" else slice(None)
+    assert (E.star1(m).diagonal()[used] > 1e-10).all()  # the ⋆1⁻¹ route applies
+    a = E.hodge_decomposition(m, c, boundary)
+    monkeypatch.setattr(Hm, "star_rounding", lambda mesh, deg, kind: np.full(mesh.n_edges, np.inf))
+    b = E.hodge_decomposition(m, c, boundary)
+    for part in ("exact", "coexact", "harmonic", "alpha", "beta", "boundary_part"):
+        x, y = getattr(a, part), getattr(b, part)
+        assert np.abs(x - y).max() <= 1e-9 * max(np.abs(x).max(), 1.0), part
+
+
+def test_indefinite_gram_is_refused_with_the_remedy():
+    from refimpl.edge.hodge import _orthonormalize
+
+    H = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    s1 = np.array([1.0, 1.0, -3.0])  # Hᵀ⋆1H = [[-2, -3], [-3, -2]]: indefinite
+    with pytest.raises(E.IndefiniteHodgeStarError, match="intrinsic_delaunay") as info:
+        _orthonormalize(H, s1, "circumcentric")
+    assert info.value.indices.tolist() == [2]

@@ -148,8 +148,8 @@ def star2(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
 
 
 #: Entries of a diagonal star within ``STAR_RTOL`` × (the sum of the absolute values of the
-#: terms that make it) of zero are zero to rounding: e.g. ⋆1 on the diagonal of a cyclic quad,
-#: ``(cot α + cot β)/2`` with ``α + β = π`` in exact arithmetic.
+#: terms that make it, :func:`star_rounding`) of zero are zero to rounding: e.g. ⋆1 on the
+#: diagonal of a cyclic quad, ``(cot α + cot β)/2`` with ``α + β = π`` in exact arithmetic.
 STAR_RTOL = 16 * np.finfo(np.float64).eps
 
 REMEDY = ("refimpl.intrinsic_delaunay(mesh) returns the intrinsic Delaunay triangulation of the "
@@ -159,15 +159,19 @@ REMEDY = ("refimpl.intrinsic_delaunay(mesh) returns the intrinsic Delaunay trian
 
 def star_rounding(mesh, degree: int, kind: str = "circumcentric") -> np.ndarray:
     """Per-entry rounding scale of the diagonal ⋆0 (degree 0) or ⋆1 (degree 1):
-    ``STAR_RTOL`` × the sum of |terms| (½ Σ |cot| for ⋆1; the barycentric area for ⋆0, whose
-    terms are bounded by it up to a constant); entries with ``|x| ≤`` this are zero."""
+    ``STAR_RTOL`` × the sum of the absolute terms each entry is computed from. For ⋆1,
+    ``½ Σ_faces σ_f`` with ``σ_f = (l0² + l1² + l2²)/(4|t|)`` (each cotangent is
+    ``(l_p² + l_q² − l_k²)/(4|t|)``; summing |cot| instead would call a rectangle's
+    −8e-16 "negative", its cotangents being 0); for ⋆0 the barycentric area, which bounds its
+    terms up to a constant. Entries with ``|x| ≤`` this are zero to rounding."""
     if kind != "circumcentric":
         return np.zeros(mesh.n_vertices if degree == 0 else mesh.n_edges)
     if degree == 0:
         return STAR_RTOL * np.asarray(mesh.barycentric_areas)
+    l2 = np.asarray(mesh.edge_lengths)[np.asarray(mesh.face_edges)] ** 2
+    sig = l2.sum(axis=1) / (4.0 * np.asarray(mesh.face_areas))
     fe = np.asarray(mesh.face_edges).ravel()
-    return STAR_RTOL * 0.5 * np.bincount(fe, weights=np.abs(np.asarray(mesh.cotangents)).ravel(),
-                                         minlength=mesh.n_edges)
+    return STAR_RTOL * 0.5 * np.bincount(fe, weights=np.repeat(sig, 3), minlength=mesh.n_edges)
 
 
 def _refuse(values, bad, tol, what, need):

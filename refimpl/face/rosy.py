@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as sla
 
+from ..edge.dec import star_rounding
 from ..linalg import shift_invert_operator
 from .connection import (ConnectionError_, interior_edges,
                          levi_civita_connection, vertex_incidence, wrap_angle)
@@ -308,14 +309,23 @@ def dual_edge_weights(mesh) -> np.ndarray:
     s = s[ie]
     bad = np.flatnonzero(s <= 1e-12)
     if len(bad):
-        neg = int((s[bad] < 0).sum())
-        raise ConnectionError_(f"{len(bad)} interior edges are not locally Delaunay "
-                               f"(cot α + cot β ≤ 0: {neg} negative, {len(bad) - neg} zero to "
-                               f"rounding; e.g. edge {ie[bad[0]]}); the dual-edge weight "
-                               "|e|/|e*| does not exist there. refimpl.intrinsic_delaunay(mesh) "
-                               "gives the intrinsic Delaunay mesh of the same surface, where "
-                               "it does (refimpl.intrinsic.smoothest_field solves there and "
-                               "reads the field back on this mesh).")
+        tol = 2.0 * star_rounding(mesh, 1)[ie[bad]]
+        neg = np.flatnonzero(s[bad] < -tol)
+        zero = len(bad) - len(neg)
+        msg = (f"{len(bad)} interior edges are not locally Delaunay (cot α + cot β ≤ 0: "
+               f"{len(neg)} negative, {zero} zero to rounding; e.g. edge {ie[bad[0]]}); the "
+               "dual-edge weight |e|/|e*| does not exist there.")
+        if len(neg):
+            msg += (" refimpl.intrinsic_delaunay(mesh) gives the intrinsic Delaunay mesh of the "
+                    "same surface, where the negative ones are gone "
+                    "(refimpl.intrinsic.smoothest_field solves there and reads the field back "
+                    "on this mesh).")
+        if zero:
+            msg += (" The zero ones are cocircular hinges (the two circumcentres coincide, the "
+                    "weight is infinite in every triangulation of those vertices): the "
+                    "face-based DEC energy is undefined there; the edge-based (refimpl.edge) or "
+                    "vertex-based (refimpl.vertex) fields are defined.")
+        raise ConnectionError_(msg)
     return 2.0 / s
 
 
