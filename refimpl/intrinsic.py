@@ -36,10 +36,10 @@ Simplicial complexes only. refimpl's meshes (:class:`~refimpl.mesh.TriMesh`,
 vertex to itself cannot be represented. An intrinsic flip can create either (e.g. flipping an
 edge at a degree-3 vertex). Such a flip is **refused**: the edge stays, and it is reported in
 :attr:`FlipRecord.refused` (canonical index of the output mesh). If the record has refused
-edges the result is *not* fully Delaunay; :func:`is_delaunay` tells. On the meshes this module
-was measured on (jittered spheres, real scans) no flip was refused; a mesh whose intrinsic
-Delaunay triangulation is necessarily non-simplicial needs a non-simplicial data structure
-(geometry-central's), which refimpl does not have.
+edges the result is *not* fully Delaunay; :func:`is_delaunay` tells (the benchmark and the
+tests report the refused counts). A mesh whose intrinsic Delaunay triangulation is necessarily
+non-simplicial needs a non-simplicial data structure (geometry-central's), which refimpl does
+not have.
 
 Transfer. A face of the input mesh lies, after the flips, in one or several faces of the
 output. :func:`locate` follows points (barycentric coordinates in an input face) and a tangent
@@ -110,8 +110,13 @@ def _corner_lengths(mesh) -> np.ndarray:
     return np.asarray(mesh.edge_lengths)[np.asarray(mesh.face_edges)]
 
 
-def _cot(L: np.ndarray) -> np.ndarray:
-    return G.cotangents_from_lengths(L * L)
+def _face_terms(L: np.ndarray):
+    """(cot (nF, 3), σ (nF,)) from corner lengths: the cotangents and their rounding scale
+    (:func:`cot_rounding_scale`), sharing one Heron area per face."""
+    l2 = L * L
+    A4 = 4.0 * G.face_areas_from_lengths(l2)
+    cot = (np.roll(l2, -1, axis=1) + np.roll(l2, -2, axis=1) - l2) / A4[:, None]
+    return cot, l2.sum(axis=1) / A4
 
 
 def delaunay_defect(mesh) -> np.ndarray:
@@ -223,15 +228,16 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
     hes = np.arange(3 * nF)
     rec = {k: [] for k in ("round", "faces", "before", "after", "lb", "flipped", "created")}
     rounds = 0
+    cot, sig = _face_terms(L)  # kept up to date on the faces each round rewrites
+    cot = cot.ravel()
     while True:
-        cot = _cot(L).ravel()
-        sig = cot_rounding_scale(L)
         inner = (twin > hes)
         h = hes[inner]
         t = twin[inner]
         s = cot[h] + cot[t]
         bad = s < -rtol * (sig[h // 3] + sig[t // 3])
         h, t, s = h[bad], t[bad], s[bad]
+        left = np.zeros(0, np.int64)  # keys of the non-Delaunay edges no flip may remove
         if len(h) == 0:
             break
         f, k, g, m = h // 3, h % 3, t // 3, t % 3
@@ -245,6 +251,8 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
         once[first] = True
         ok &= once
         if not ok.any():
+            a, b = F.ravel()[3 * f + (k + 1) % 3], F.ravel()[3 * f + (k + 2) % 3]
+            left = np.minimum(a, b) * nV + np.maximum(a, b)
             break
         h, t, s, f, k, g, m = h[ok], t[ok], s[ok], f[ok], k[ok], g[ok], m[ok]
         # independent set: each face proposes its most negative edge; an edge flips when both
@@ -255,8 +263,6 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
         np.minimum.at(best, f, rank)
         np.minimum.at(best, g, rank)
         sel = (best[f] == rank) & (best[g] == rank)
-        # within a round the new edges must also be distinct from each other: guaranteed by
-        # `once` above (each new key appears once among the candidates)
         h, t, f, k, g, m = h[sel], t[sel], f[sel], k[sel], g[sel], m[sel]
         (c, i, d, j), (e, jc, ci, id_, dj) = _hinge(F, L, f, k, g, m)
         (xc, yc), (xd, yd) = _layout_stable(e, jc, ci, id_, dj)
@@ -275,7 +281,7 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
         remap[3 * g + m1] = 3 * f + 0  # (i, d) becomes opposite c in f'
         remap[3 * f + k2] = 3 * f + 2  # (c, i) opposite d in f'
         remap[3 * f + k1] = 3 * g + 0  # (j, c) opposite d in g'
-        remap[3 * g + m2] = 3 * g + 2  # (d, j) opposite j... opposite c in g'
+        remap[3 * g + m2] = 3 * g + 2  # (d, j) opposite c in g'
         moved = np.concatenate([3 * g + m1, 3 * f + k2, 3 * f + k1, 3 * g + m2])
         new_twin = twin.copy()
         # every half-edge whose twin moved points to the new slot
@@ -291,6 +297,10 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
         F[g] = np.stack([d, j, c], 1)
         L[f] = np.stack([id_, cd, ci], 1)
         L[g] = np.stack([jc, cd, dj], 1)
+        fg = np.concatenate([f, g])
+        c_fg, s_fg = _face_terms(L[fg])
+        cot.reshape(-1, 3)[fg] = c_fg
+        sig[fg] = s_fg
         rec["after"].append(np.stack([F[f], F[g]], 1))
         old = np.minimum(i, j) * nV + np.maximum(i, j)
         keys = np.sort(np.concatenate([np.delete(keys, np.searchsorted(keys, np.sort(old))),
@@ -300,7 +310,7 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
             raise RuntimeError(f"intrinsic_delaunay did not terminate in {MAX_ROUNDS} rounds")
     idt = TriMesh.from_lengths(F, _edge_lengths(F, L, nV),
                                n_vertices=nV)
-    refused = np.flatnonzero(~is_delaunay(idt, rtol=rtol))
+    refused = np.sort(np.searchsorted(keys, left))  # canonical indices = sorted key order
 
     def cat(key, shape):
         return (np.concatenate(rec[key]) if rec[key]
