@@ -15,11 +15,13 @@ class FormShapeError(EdgeFormError):
 
 
 class IndefiniteHodgeStarError(EdgeFormError):
-    """A diagonal Hodge star has entries <= 0, so it is not an inner product and cannot be
-    inverted. For the circumcentric ⋆1 this happens on non-Delaunay meshes (an interior edge
-    with cot α + cot β <= 0, a boundary edge with an angle >= 90° opposite it); ``indices``
-    lists the offending elements. Use ``kind="barycentric"`` (always positive) or a Delaunay
-    remesh."""
+    """A diagonal Hodge star is not what the operation needs: an inverse (entries zero to
+    rounding) or an inner product (entries <= 0, or a harmonic Gram matrix Hᵀ⋆1H that is not
+    positive definite). For the circumcentric stars this happens on non-Delaunay meshes (an
+    interior edge with cot α + cot β <= 0, a boundary edge with an angle >= 90° opposite it);
+    ``indices`` lists the offending elements. Remedies: the intrinsic Delaunay triangulation of
+    the same surface (:func:`refimpl.intrinsic_delaunay`), on which the circumcentric stars of
+    interior edges are positive, or ``kind="barycentric"`` (always positive)."""
 
     def __init__(self, message: str, indices=()):
         import numpy as np

@@ -392,6 +392,11 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
     ``eigenvalue`` float. With ``k > 1`` and ``return_all=True``: ``(W, λ)`` with ``W`` (nF, k)
     complex power fields, ``λ`` (k,) ascending. Raises ``ValueError`` for bad ``n``/``k``,
     :class:`SingularFieldError` if the eigenvector vanishes on a face.
+
+    On an intrinsic mesh (e.g. :func:`refimpl.intrinsic_delaunay`, the remedy where the DEC
+    weights do not exist) the connection is taken in the face layouts and there are no world
+    vectors: use ``return_all=True`` (power fields in the layout frames), or
+    :func:`refimpl.intrinsic.smoothest_field`, which reads the field back on the input mesh.
     """
     n = check_symmetry(n)
     nF = mesh.n_faces
