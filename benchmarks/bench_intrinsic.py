@@ -13,6 +13,15 @@ IntrinsicTriMesh and its validation) and the cotan Laplacian of the result, vs
 robust-laplacian's call (which includes its own mesh build, flips and assembly). Before
 timing, the two Laplacians are compared (relative max difference) and the result is checked
 Delaunay (``refimpl.intrinsic.is_delaunay``) with no refused flip.
+
+Measured 2026-12-21 18:36 UTC on the 2-core machine under load 12-21 (8 engineers), best of 1:
+jittered icosphere 6 (81,920 faces, 7,667 non-Delaunay edges): 7,702 flips in 3 rounds,
+0.76 s (0.89 s with the cotan Laplacian), robust-laplacian 2.05 s; icosphere 8 (1,310,720
+faces, 123,748 non-Delaunay): 124,403 flips in 3 rounds, 15.1 s (14.0 s with the Laplacian in
+a second run), robust-laplacian 35.6 s; fertility (9,000 faces, 1,434): 1,691 flips in 4
+rounds, 0.075 s; 3holes (7,200, 245): 245 flips in 1 round, 0.052 s. Parity with
+robust-laplacian ≤ 2.1e-15 relative everywhere; 0 refused flips. A profile at 327,680 faces
+puts ~40 % of the time in the validation of the output IntrinsicTriMesh.
 """
 
 from __future__ import annotations
