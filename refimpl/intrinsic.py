@@ -172,25 +172,19 @@ def _hinge(F, L, f, k, g, m):
     return (c, i, d, j), (L[f, k], L[f, k1], L[f, k2], L[g, m1], L[g, m2])
 
 
-def _layout(e, jc, ci, id_, dj):
-    """Hinge layout: i = 0, j = (e, 0), c above, d below. Returns (xc, yc), (xd, yd)."""
+def _layout_stable(e, jc, ci, id_, dj):
+    """Hinge layout: i = (0, 0), j = (e, 0), c above and d below the x axis. Returns
+    (xc, yc), (xd, yd): abscissae by the law of cosines, heights 2|t|/e from Heron's areas
+    (stable for thin triangles, unlike sqrt(|ci|² − xc²))."""
     xc = (e * e + ci * ci - jc * jc) / (2 * e)
-    yc = np.sqrt(np.maximum(ci * ci - xc * xc, 0.0))
     xd = (e * e + id_ * id_ - dj * dj) / (2 * e)
-    yd = -np.sqrt(np.maximum(id_ * id_ - xd * xd, 0.0))
+    yc = _twice_area(np.stack([e, ci, jc], 1)) / e
+    yd = -_twice_area(np.stack([e, id_, dj], 1)) / e
     return (xc, yc), (xd, yd)
 
 
 def _twice_area(L):
     return 2.0 * G.face_areas_from_lengths(L * L)
-
-
-def _layout_stable(e, jc, ci, id_, dj):
-    """As :func:`_layout`, the heights from Heron's areas (stable for thin triangles)."""
-    (xc, _), (xd, _) = _layout(e, jc, ci, id_, dj)
-    yc = _twice_area(np.stack([e, ci, jc], 1)) / e
-    yd = -_twice_area(np.stack([e, id_, dj], 1)) / e
-    return (xc, yc), (xd, yd)
 
 
 def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
