@@ -205,6 +205,28 @@ def test_face_field_transfer_accuracy_on_the_sphere():
     assert abs(rate - 1.0) <= 0.2, (rate, errs)
 
 
+def test_one_form_transfer_accuracy_on_the_sphere():
+    """Measured: the exact 1-form d0 z of the height function (a vertex function, the same on
+    both triangulations) read back from the intrinsic mesh equals d0 z of the input on every
+    edge the flips kept, and to first order in h (relative to h) on the flipped ones."""
+    hs, errs = [], []
+    for level in (1, 2, 3, 4):
+        m = jittered_sphere(level)
+        idt, rec = intrinsic_delaunay(m)
+        f = np.asarray(m.V)[:, 2]
+        Ei, E0 = np.asarray(idt.edges), np.asarray(m.edges)
+        got = one_form_to_input(m, idt, rec, f[Ei[:, 1]] - f[Ei[:, 0]])
+        want = f[E0[:, 1]] - f[E0[:, 0]]
+        nV = m.n_vertices
+        kept = np.isin(E0[:, 0] * nV + E0[:, 1], Ei[:, 0] * nV + Ei[:, 1])
+        assert kept.sum() < m.n_edges
+        assert np.abs(got - want)[kept].max() <= 1e-14
+        hs.append(m.mean_edge_length)
+        errs.append(np.abs(got - want)[~kept].mean() / m.mean_edge_length)
+    rate, _ = fit_rate(np.array(hs), np.array(errs))
+    assert abs(rate - 1.0) <= 0.2, (rate, errs)
+
+
 def test_circumcentric_operators_accept_the_intrinsic_mesh(shared_meshes):
     m = TriMesh.from_file(shared_meshes / "3holes.off")  # genus 3, 245 edges with ⋆1 ≤ 0
     with pytest.raises(face.ConnectionError_, match="intrinsic_delaunay") as info:
