@@ -390,3 +390,16 @@ def test_indefinite_gram_is_refused_with_the_remedy():
     with pytest.raises(E.IndefiniteHodgeStarError, match="intrinsic_delaunay") as info:
         _orthonormalize(H, s1, "circumcentric")
     assert info.value.indices.tolist() == [2]
+
+
+def test_intrinsic_checks_skip_quick_runs_and_peers_without_flips():
+    from verification.adapters import create
+    from verification.checks import Context, select
+    from verification.checks.intrinsic import IntrinsicHodgeSpectrum
+
+    assert {c.id for c in select(None)} >= {"intrinsic.hodge_spectrum", "intrinsic.smoothest_nfield"}
+    (r,) = IntrinsicHodgeSpectrum().run_study(Context(None, quick=True), create("refimpl"), {})
+    assert r.status == "skipped" and "--quick" in r.message
+    (r,) = IntrinsicHodgeSpectrum(levels=(1, 2, 3, 4)).run_study(
+        Context(None, quick=False), create("libigl"), {})
+    assert r.status == "skipped" and "intrinsic_delaunay" in r.message

@@ -22,6 +22,10 @@ of refimpl (law of cosines, Heron):
   (``l(l+1) − n²`` at l = n). n = 1: fitted rate asserted at 2 ± 0.3. n = 4: the error is
   pre-asymptotic at these sizes (successive rates fall toward 2 from above), so the assertion is
   one-sided, rate ≥ 2 − 0.3: at least the O(h²) of the theory.
+
+Both run in the default (full) selection on icosphere levels 2..5 and are skipped, with that
+reason, by ``--quick`` (whose budget they would exceed); a check built with explicit
+``levels`` runs in either mode.
 """
 
 from __future__ import annotations
@@ -182,7 +186,7 @@ class _IntrinsicStudy(Check):
         return ()
 
     def levels(self, quick: bool) -> tuple[int, ...]:
-        lv = tuple(self._levels or ((1, 2, 3, 4) if quick else (2, 3, 4, 5)))
+        lv = tuple(self._levels or (2, 3, 4, 5))
         if len(lv) < MIN_LEVELS:
             raise ValueError(f"a rate needs ≥ {MIN_LEVELS} levels, got {lv}")
         return lv
@@ -224,6 +228,9 @@ class _IntrinsicStudy(Check):
 
     def run_study(self, ctx, impl, params, progress=None):
         label = self.mesh_label(ctx.quick)
+        if ctx.quick and self._levels is None:  # keeps --quick within its time budget
+            return [self.skip(label, impl.name, params, "full runs only (four refinement "
+                              "levels of eigen-solves); run without --quick")]
         if provider(impl) is None:
             return [self.skip(label, impl.name, params,
                               f"{impl.name} provides no intrinsic_delaunay(V, F)")]
