@@ -71,8 +71,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from .dec import (check_positive, d0, d1, diagonal, star0_diagonal,
-                  star1_diagonal)
+from .dec import (check_invertible, d0, d1, diagonal, star0_diagonal,
+                  star1_diagonal, star_rounding)
 from .whitney import whitney_basis
 
 __all__ = ["hodge_laplacian_1", "BOUNDARY_CONDITIONS", "boundary_flux",
@@ -188,8 +188,8 @@ def hodge_laplacian_1(mesh, kind: str = "circumcentric", boundary: str = "tangen
     SpGEMM). The tests check it against a second, independent assembly that writes the
     per-row stencil of Eq. 18 straight into CSR arrays.
 
-    Raises :class:`~refimpl.edge.IndefiniteHodgeStarError` if ⋆0 has entries ≤ 0 on the
-    vertices whose divergence is measured.
+    Raises :class:`~refimpl.edge.IndefiniteHodgeStarError` if ⋆0 has entries that are zero
+    to rounding on the vertices whose divergence is measured (⋆0⁻¹ does not exist there).
     """
     return _hodge_laplacian_1(mesh, kind, boundary, _triple_products)
 
@@ -208,7 +208,8 @@ def _hodge_laplacian_1(mesh, kind, boundary, assemble) -> sps.csr_matrix:
     bnd = boundary if np.asarray(mesh.is_boundary_edge).any() else "tangential"
     D, keep = integrated_codifferential(mesh, kind, bnd)
     s0 = star0_diagonal(mesh, kind)
-    check_positive(s0[keep], f"{kind} star0 (on the vertices where the divergence is measured)")
+    check_invertible(s0[keep], f"{kind} star0 (on the vertices where the divergence is measured)",
+                     star_rounding(mesh, 0, kind)[keep])
     inv0 = np.where(keep, 1.0 / np.where(keep, s0, 1.0), 0.0)
     M = assemble(mesh, kind, bnd, D, inv0, np.asarray(mesh.face_areas))
     if bnd == "normal":

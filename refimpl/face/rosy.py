@@ -40,6 +40,7 @@ from fractions import Fraction
 import numpy as np
 import scipy.sparse as sps
 
+from ..geometry import star_rounding
 from ..linalg import (count_eigenvalues_below, diag_csr, shift_invert_operator,
                       smallest_eigenpairs)
 from .connection import (ConnectionError_, interior_edges,
@@ -295,7 +296,12 @@ def dual_edge_weights(mesh) -> np.ndarray:
     between the two circumcentres on the unfolded hinge). ``Σ_e w_e |Δψ_e|²`` then approximates
     ``∫ |∇ψ|² dA`` for face values ``ψ`` sampled at circumcentres. Raises
     :class:`ConnectionError_` when ``cot α + cot β ≤ 0`` (a non-Delaunay edge: the circumcentres
-    are in the wrong order and the weight is not defined)."""
+    are in the wrong order, the weight is negative and the energy indefinite) or is zero to
+    rounding (a cyclic hinge: the two circumcentres coincide, the weight is infinite). The
+    remedy is the intrinsic Delaunay triangulation of the same surface,
+    :func:`refimpl.intrinsic_delaunay` (or :func:`refimpl.intrinsic.smoothest_field`, which
+    solves there and reads the field back); the uniform weights converge to another energy
+    (errata E51)."""
     _require_mesh(mesh)
     ie = interior_edges(mesh)
     s = np.zeros(mesh.n_edges)
@@ -303,10 +309,23 @@ def dual_edge_weights(mesh) -> np.ndarray:
     s = s[ie]
     bad = np.flatnonzero(s <= 1e-12)
     if len(bad):
-        raise ConnectionError_(f"{len(bad)} interior edges are not locally Delaunay "
-                               f"(cot α + cot β ≤ 0, e.g. edge {ie[bad[0]]}); the dual-edge "
-                               "weight |e|/|e*| is undefined. Use weights='uniform' or a "
-                               "Delaunay remesh.")
+        tol = 2.0 * star_rounding(mesh, 1)[ie[bad]]
+        neg = np.flatnonzero(s[bad] < -tol)
+        zero = len(bad) - len(neg)
+        msg = (f"{len(bad)} interior edges are not locally Delaunay (cot α + cot β ≤ 0: "
+               f"{len(neg)} negative, {zero} zero to rounding; e.g. edge {ie[bad[0]]}); the "
+               "dual-edge weight |e|/|e*| does not exist there.")
+        if len(neg):
+            msg += (" refimpl.intrinsic_delaunay(mesh) gives the intrinsic Delaunay mesh of the "
+                    "same surface, where the negative ones are gone "
+                    "(refimpl.intrinsic.smoothest_field solves there and reads the field back "
+                    "on this mesh).")
+        if zero:
+            msg += (" The zero ones are cocircular hinges (the two circumcentres coincide, the "
+                    "weight is infinite in every triangulation of those vertices): the "
+                    "face-based DEC energy is undefined there; the edge-based (refimpl.edge) or "
+                    "vertex-based (refimpl.vertex) fields are defined.")
+        raise ConnectionError_(msg)
     return 2.0 / s
 
 
@@ -365,6 +384,11 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
     ``eigenvalue`` float. With ``k > 1`` and ``return_all=True``: ``(W, λ)`` with ``W`` (nF, k)
     complex power fields, ``λ`` (k,) ascending. Raises ``ValueError`` for bad ``n``/``k``,
     :class:`SingularFieldError` if the eigenvector vanishes on a face.
+
+    On an intrinsic mesh (e.g. :func:`refimpl.intrinsic_delaunay`, the remedy where the DEC
+    weights do not exist) the connection is taken in the face layouts and there are no world
+    vectors: use ``return_all=True`` (power fields in the layout frames), or
+    :func:`refimpl.intrinsic.smoothest_field`, which reads the field back on the input mesh.
     """
     n = check_symmetry(n)
     nF = mesh.n_faces
