@@ -127,7 +127,7 @@ def star2(mesh, kind: str = "circumcentric") -> sps.csr_matrix:
 
 
 # STAR_RTOL and star_rounding live in refimpl.geometry: the face-based DEC weights use them too.
-from ..geometry import STAR_RTOL, star_rounding  # noqa: E402
+from ..geometry import REMEDY, STAR_RTOL, star_rounding  # noqa: E402
 
 
 def _refuse(values, bad, tol, what, need):
