@@ -308,24 +308,33 @@ def test_harmonic_forms_are_dx_and_dy(args, kind):
 
 # ------------------------------------------------------------------ verification studies
 class _Named:
-    def __init__(self, name):
+    """A minimal adapter: a name and, if given, the ``intrinsic`` capability with a bridge."""
+
+    def __init__(self, name, bridge=None):
         self.name = name
+        self._bridge = bridge
+        self.capabilities = frozenset({"intrinsic"} if bridge is not None else ())
+
+    def intrinsic(self):
+        return self._bridge()
 
 
-def test_verification_studies_pass_for_refimpl_and_flag_a_wrong_laplacian(monkeypatch):
+def test_verification_studies_pass_for_refimpl_and_flag_a_wrong_laplacian():
+    from verification.adapters.refimpl_adapter import RefimplIntrinsic
     from verification.checks import flat_torus as ft
     from verification.checks.base import FAIL, PASS, SKIPPED, Context
 
     ctx = Context(None, quick=True)
     params = {"lattice": "hex", "kind": "barycentric"}
-    rs = list(ft.FlatTorusSpectrum().run_study(ctx, _Named("refimpl"), params))
+    ref = _Named("refimpl", RefimplIntrinsic)
+    rs = list(ft.FlatTorusSpectrum().run_study(ctx, ref, params))
     assert [r.status for r in rs] == [PASS, PASS]
     for check in (ft.FlatTorusAngleDefect(), ft.FlatTorusHarmonicDimension()):
-        assert [r.status for r in check.run_study(ctx, _Named("refimpl"), {})] == [PASS]
-    span = ft.FlatTorusHarmonicSpan().run_study(ctx, _Named("refimpl"), params)
+        assert [r.status for r in check.run_study(ctx, ref, {})] == [PASS]
+    span = ft.FlatTorusHarmonicSpan().run_study(ctx, ref, params)
     assert [r.status for r in span] == [PASS]
 
-    class Uniform(ft._RefimplIntrinsic):
+    class Uniform(RefimplIntrinsic):
         """Graph Laplacian with unit weights: sqrt(3) times the cotan one on the
         equilateral grid, so the eigenvalues converge to the wrong limit."""
 
@@ -337,8 +346,7 @@ def test_verification_studies_pass_for_refimpl_and_flag_a_wrong_laplacian(monkey
             return W - type(W)((np.asarray(W.sum(axis=1)).ravel(),
                                 (np.arange(L.shape[0]), np.arange(L.shape[0]))), shape=L.shape)
 
-    monkeypatch.setitem(ft._BRIDGES, "uniform", Uniform)
-    bad = list(ft.FlatTorusSpectrum().run_study(ctx, _Named("uniform"), params))
+    bad = list(ft.FlatTorusSpectrum().run_study(ctx, _Named("uniform", Uniform), params))
     assert [r.status for r in bad] == [FAIL, FAIL]
     assert all(abs(r.measured) < 0.5 for r in bad)  # no convergence at all
     other = ft.FlatTorusSpectrum().run_study(ctx, _Named("potpourri3d"), params)

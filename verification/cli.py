@@ -1,8 +1,12 @@
 """Command line: ``python -m verification`` / ``refimpl-verify`` (entry point
 ``verification.cli:main``).
 
-Exit status: 0 if no result failed (skipped results do not fail a run), 1 if any failed,
-2 on a usage error (unknown implementation, family or check pattern).
+Exit status: 0 if no result failed, 1 if any failed — including the run's own ``coverage``
+verdicts: an implementation with nothing verified (every result skipped) fails, as does one
+on which an operator named by ``--require`` was not verified or whose verified share of its
+operators is below ``--min-coverage``; 2 on a usage error (unknown implementation, family,
+check pattern or operator name, or an adapter whose ``provides`` names an unregistered
+operator; the message names the nearest registered name).
 """
 
 from __future__ import annotations
@@ -39,11 +43,14 @@ from .corpus import (
 )
 from .adapters.file_adapter import FileAdapterError
 from .adapters.spec import factory_for
-from .errors import VerificationError
+from .adapters import registry
+from .errors import UnknownOperatorName, VerificationError
+from .profile import DEFAULT_PARITY_TOL, EPS, PRECISIONS
 from .report import build_payload, write_json, write_markdown, write_plots
-from .runner import SchedulerUnavailable, run_suite, summarize
+from .runner import SchedulerUnavailable, coverage, run_suite, summarize
 
 DEFAULT_IMPLS = ("refimpl", "libigl")
+DEFAULT_UNIT_TIMEOUT = 300.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -76,10 +83,57 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the same units on a Dask distributed cluster, e.g. "
                         "tcp://host:8786 (needs dask[distributed]: pip install "
                         "'refimpl[dask]'; same results and order; overrides --workers)")
+    p.add_argument("--unit-timeout", type=float, default=DEFAULT_UNIT_TIMEOUT, metavar="S",
+                   help="time limit per check (one check on one mesh, or one refinement "
+                        "study), in seconds: each runs in a forked process that is killed "
+                        "after S seconds without a result, recorded as 'fail: no result "
+                        f"within S s'; 0 disables (default {DEFAULT_UNIT_TIMEOUT:g})")
+    p.add_argument("--stream", metavar="FILE",
+                   help="append every result as one JSON line to FILE as soon as it is "
+                        "known (default with --json FILE: FILE + 'l', e.g. r.jsonl), so an "
+                        "interrupted run keeps what it got")
+    p.add_argument("--precision", choices=tuple(PRECISIONS), default="float64",
+                   help="the implementation's floating-point precision: every ε-scaled "
+                        "tolerance uses its machine epsilon and the fixed float64 ones "
+                        "(parity 1e-12, ...) are scaled by ε/ε_float64; float32 also "
+                        "accepts float32/complex64 results (default float64)")
+    p.add_argument("--parity-tol", type=float, metavar="TOL",
+                   help="relative tolerance of the parity checks (default 1e-12 scaled to "
+                        "--precision)")
+    p.add_argument("--require", nargs="+", action="extend", metavar="OPERATOR", default=[],
+                   help="operators that must be verified: the run fails for an "
+                        "implementation on which no passing check exercises one of them "
+                        "(canonical names, see docs/protocol.md)")
+    p.add_argument("--min-coverage", type=float, default=0.0, metavar="FRACTION",
+                   help="fail an implementation unless this fraction (0..1) of the operators "
+                        "it provides is exercised by at least one passing check")
     p.add_argument("--list", action="store_true", help="list checks, adapters, meshes; exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return p
+
+
+class _JsonLines:
+    """Callable appending results to a JSON-lines file, flushed per call."""
+
+    def __init__(self, path: str, mode: str = "w"):
+        self._fh = open(path, mode, encoding="utf-8")
+
+    def __call__(self, results) -> None:
+        import json
+
+        for r in results:
+            self._fh.write(json.dumps(r.to_json()) + "\n")
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def print_list(out=None) -> None:
@@ -118,6 +172,10 @@ def main(argv: list[str] | None = None) -> int:
 
         return selftest_main(argv[1:])
     args = build_parser().parse_args(argv)
+    if args.unit_timeout < 0:
+        print("refimpl-verify: error: --unit-timeout must be >= 0 (0 disables)",
+              file=sys.stderr)
+        return 2
     if args.workers < 1:
         print("refimpl-verify: error: --workers must be >= 1", file=sys.stderr)
         return 2
@@ -143,6 +201,12 @@ def main(argv: list[str] | None = None) -> int:
             cases += [family_case(family_by_name(n)) for n in args.family]
         else:
             cases = default_cases(args.quick)
+        if args.parity_tol is not None and not args.parity_tol > 0:
+            raise ValueError(f"--parity-tol {args.parity_tol}: must be > 0")
+        for op in args.require:
+            registry.lookup(op)  # ValueError naming the nearest registered name
+        if not 0.0 <= args.min_coverage <= 1.0:
+            raise ValueError(f"--min-coverage {args.min_coverage}: expected a fraction in 0..1")
         impl_names = list(dict.fromkeys(args.impl or DEFAULT_IMPLS))
         factories = [factory_for(n) for n in impl_names]  # validates every spec
     except (VerificationError, ValueError) as exc:
@@ -152,9 +216,11 @@ def main(argv: list[str] | None = None) -> int:
     impls, impl_factories, setup_failures = [], [], []
     for n, factory in zip(impl_names, factories):
         try:
-            impls.append(factory())
+            impl = factory()
+            registry.check_provides(impl.provides, f"--impl {n} ({impl.name})")
+            impls.append(impl)
             impl_factories.append(factory)
-        except FileAdapterError as exc:  # a malformed directory is an input error
+        except (FileAdapterError, UnknownOperatorName) as exc:  # input errors
             print(f"refimpl-verify: error: {exc}", file=sys.stderr)
             return 2
         except ImportError as exc:  # optional library not installed: reported, not a crash
@@ -173,19 +239,43 @@ def main(argv: list[str] | None = None) -> int:
             print(f"refimpl-verify: warning: no parity reference ({exc})", file=sys.stderr)
 
     progress = not args.no_progress and sys.stderr.isatty()
+    stream_path = args.stream or (args.json + "l" if args.json else None)
+    try:
+        stream = _JsonLines(stream_path) if stream_path else None
+    except OSError as exc:
+        print(f"refimpl-verify: error: cannot write {stream_path}: {exc}", file=sys.stderr)
+        return 2
+    if stream is not None:
+        stream(setup_failures)
     try:
         results = setup_failures + run_suite(
             cases, impls, checks, reference=reference, quick=args.quick, progress=progress,
             workers=args.workers, factories=impl_factories,
             reference_factory=factory_for(adapters.REFERENCE) if reference is not None else None,
-            scheduler=args.scheduler)
+            scheduler=args.scheduler, unit_timeout=args.unit_timeout or None,
+            precision=args.precision, parity_tol=args.parity_tol,
+            on_results=stream)
     except SchedulerUnavailable as exc:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if stream is not None:
+            stream.close()
 
+    cov = coverage(results, impls, checks, require=args.require,
+                   min_coverage=args.min_coverage)
+    results += cov
+    if stream_path:
+        with _JsonLines(stream_path, mode="a") as more:
+            more(cov)
     options = {"quick": args.quick, "meshes": [c.name for c in cases],
                "implementations": impl_names, "checks": args.check or ["*"],
-               "workers": args.workers}
+               "workers": args.workers, "unit_timeout": args.unit_timeout,
+               "precision": args.precision,
+               "parity_tol": args.parity_tol or (DEFAULT_PARITY_TOL * PRECISIONS[args.precision]
+                                                 / EPS),
+               "require": args.require,
+               "min_coverage": args.min_coverage}
     if args.scheduler is not None:
         options["scheduler"] = args.scheduler
     if not (args.mesh or args.family):

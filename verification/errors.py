@@ -35,3 +35,8 @@ class UnknownImplementation(VerificationError):
 
 class UnknownMesh(VerificationError):
     """A family spec or corpus name could not be resolved."""
+
+
+class UnknownOperatorName(VerificationError):
+    """An adapter's ``provides`` (or ``--require``) names an operator the registry does not
+    know; the message names the nearest registered name."""

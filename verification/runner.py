@@ -67,11 +67,15 @@ def _run_mesh_check(ctx: Context, check: Check, case: MeshCase, impl: Implementa
 
 
 def _mesh_unit(ctx: Context, case: MeshCase, impl: Implementation, checks: list[Check],
-               with_load: bool) -> list[Result]:
-    """Load ``case`` and run every per-mesh check × variant on ``impl``."""
+               with_load: bool, *, start: int = 0, on_check=None) -> list[Result]:
+    """Load ``case`` and run every per-mesh check × variant on ``impl``.
+
+    ``start`` skips the first ``start`` (check, variant) pairs (a supervised unit resumed
+    after a timeout, without its load result); ``on_check(k, check, params, out)`` is called
+    before pair ``k`` runs, with the results so far (the supervisor streams them)."""
     ok = case.load()
     out: list[Result] = []
-    if with_load:
+    if with_load and start == 0:
         load = Result("load", "Load and validate mesh", case.name, "suite",
                       PASS if ok else FAIL, LOAD_EQUATION, seconds=case.load_seconds,
                       details={"source": case.source, "load_options": case.load_options})
@@ -85,15 +89,22 @@ def _mesh_unit(ctx: Context, case: MeshCase, impl: Implementation, checks: list[
         return out
     ctx.begin_case(case)
     try:
-        for check in checks:
-            for params in check.variants():
-                r = _run_mesh_check(ctx, check, case, impl, params)
-                if r is not None:
-                    out.append(r)
+        for k, (check, params) in enumerate(_pairs(checks)):
+            if k < start:
+                continue
+            if on_check is not None:
+                on_check(k, check, params, out)
+            r = _run_mesh_check(ctx, check, case, impl, params)
+            if r is not None:
+                out.append(r)
     finally:
         ctx.begin_case(None)
         case.unload()
     return out
+
+
+def _pairs(checks: list[Check]) -> list[tuple[Check, dict]]:
+    return [(c, p) for c in checks for p in c.variants()]
 
 
 def _not_provided(rs: list[Result]) -> list[Result]:
@@ -229,13 +240,122 @@ def _run_on_dask(address: str, units: list[_Unit], order: list[int], initargs: t
                 bar.update(1)
 
 
+def fork_available() -> bool:
+    import multiprocessing
+
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def _child(conn, run_unit, i: int, start: int) -> None:
+    """Body of a supervised unit process (forked: inherits the adapters and cases)."""
+    import os
+
+    sent = [0]
+
+    def on_check(k, check, params, out):
+        conn.send(("start", k, check.id, dict(params), out[sent[0]:]))
+        sent[0] = len(out)
+
+    try:
+        out = run_unit(i, start, on_check)
+        conn.send(("done", out[sent[0]:]))
+    except BaseException as exc:  # noqa: BLE001  (reported by the parent as a failure)
+        try:
+            conn.send(("crash", f"{type(exc).__name__}: {exc}"))
+        except Exception:  # noqa: BLE001
+            pass
+    finally:
+        conn.close()
+        # No interpreter shutdown in the fork: atexit handlers and buffers belong to the
+        # parent (and some native libraries crash at exit).
+        os._exit(0)
+
+
+def _supervise(units: list[_Unit], order: list[int], run_unit, failure, *, workers: int,
+               timeout: float, on_results, on_unit_done) -> list[list[Result]]:
+    """Run ``units`` in forked processes, at most ``workers`` at a time, each check given at
+    most ``timeout`` seconds: a child that sends nothing for that long (a hang, a slow loop
+    that no thread could interrupt) is killed, ``failure(i, current, message)`` records the
+    verdict of the check it was running, and the unit resumes at the next check in a new
+    child. A child that dies is handled the same way. ``on_results(rs)`` receives results as
+    they arrive (streaming)."""
+    import multiprocessing
+    from multiprocessing.connection import wait
+
+    mp = multiprocessing.get_context("fork")
+    acc: list[list[Result]] = [[] for _ in units]
+    pending = list(order)
+    running: dict = {}  # conn -> state
+
+    def launch(i: int, start: int) -> None:
+        recv, send = mp.Pipe(duplex=False)
+        proc = mp.Process(target=_child, args=(send, run_unit, i, start), daemon=True)
+        proc.start()
+        send.close()
+        running[recv] = {"i": i, "proc": proc, "deadline": time.monotonic() + timeout,
+                         "current": None}
+
+    def add(i: int, rs: list[Result]) -> None:
+        if rs:
+            acc[i].extend(rs)
+            on_results(rs)
+
+    def finish(conn, st, message: str | None) -> None:
+        del running[conn]
+        conn.close()
+        proc = st["proc"]
+        if message is not None and proc.is_alive():
+            proc.kill()
+        proc.join()
+        if message is None:
+            on_unit_done()
+            return
+        i, cur = st["i"], st["current"]
+        add(i, [failure(i, cur, message)])
+        if cur is not None and units[i].kind == "mesh":
+            launch(i, cur[0] + 1)  # move on: the rest of this mesh's checks
+        else:
+            on_unit_done()
+
+    while pending or running:
+        while pending and len(running) < workers:
+            launch(pending.pop(0), 0)
+        now = time.monotonic()
+        wait_for = max(0.0, min(st["deadline"] for st in running.values()) - now)
+        for conn in wait(list(running), timeout=wait_for):
+            st = running[conn]
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                st["proc"].join(timeout=5)
+                finish(conn, st, f"the unit's process died (exit code {st['proc'].exitcode})")
+                continue
+            if msg[0] == "start":
+                _, k, cid, params, rs = msg
+                add(st["i"], rs)
+                st["current"] = (k, cid, params)
+                st["deadline"] = time.monotonic() + timeout
+            elif msg[0] == "done":
+                add(st["i"], msg[1])
+                finish(conn, st, None)
+            else:  # "crash": an exception outside any check
+                finish(conn, st, msg[1])
+        now = time.monotonic()
+        for conn, st in list(running.items()):
+            if now >= st["deadline"]:
+                finish(conn, st, f"no result within {timeout:g} s")
+    return acc
+
+
 def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: list[Check], *,
               reference: Implementation | None, quick: bool,
               progress: bool = True, workers: int = 1,
               factories: list[Callable[[], Implementation]] | None = None,
               reference_factory: Callable[[], Implementation] | None = None,
               study_filter: Callable[[Check, int, dict], bool] | None = None,
-              scheduler: str | None = None) -> list[Result]:
+              scheduler: str | None = None, unit_timeout: float | None = None,
+              on_results: Callable[[list[Result]], None] | None = None,
+              precision: str = "float64", parity_tol: float | None = None) -> list[Result]:
     """Run ``checks`` and return their results (same order for any ``workers``).
 
     Per-mesh checks run for each case × implementation × variant (a case is loaded in its
@@ -248,7 +368,30 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     ``scheduler`` (a Dask scheduler address) runs the same units with the same unit function
     on a ``dask.distributed`` cluster instead of local processes (``workers`` is then
     ignored; same factory requirements); raises :class:`SchedulerUnavailable` without dask.
+    ``unit_timeout`` (seconds, local runs on a platform with ``fork``) runs every unit in a
+    forked process under :func:`_supervise`: a check with no result within the limit fails
+    with "no result within N s" and the run moves on. ``on_results(rs)`` is called with
+    results as they are produced (per check when supervised, per unit otherwise), e.g. to
+    stream JSON lines. ``precision``/``parity_tol`` select the tolerance profile
+    (:mod:`verification.profile`) for the duration of the run (local processes inherit it;
+    a Dask cluster keeps float64).
     """
+    from . import profile
+
+    saved = dict(profile._PROFILE)
+    profile.set_profile(precision, parity_tol)
+    try:
+        return _run_suite(cases, impls, checks, reference=reference, quick=quick,
+                          progress=progress, workers=workers, factories=factories,
+                          reference_factory=reference_factory, study_filter=study_filter,
+                          scheduler=scheduler, unit_timeout=unit_timeout,
+                          on_results=on_results)
+    finally:
+        profile._PROFILE.update(saved)
+
+
+def _run_suite(cases, impls, checks, *, reference, quick, progress, workers, factories,
+               reference_factory, study_filter, scheduler, unit_timeout, on_results):
     mesh_checks = [c for c in checks if c.scope == "mesh"]
     studies = [c for c in checks if c.scope == "study"]
     cases = list(cases) if mesh_checks else []
@@ -269,7 +412,48 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     bar = _progress_bar(len(units), progress)
     results: list[list[Result]] = [[] for _ in units]
 
-    if scheduler is None and (workers <= 1 or len(units) <= 1):
+    emit = on_results or (lambda rs: None)
+    if scheduler is None and unit_timeout and fork_available():
+        ctx = Context(reference, quick)
+        by_id = {c.id: c for c in checks}
+
+        def run_unit(i, start, on_check):
+            u = units[i]
+            if u.kind == "mesh":
+                case = cases[u.case_index]
+                if u.impl < 0:
+                    return _mesh_unit(ctx, case, None, [], True)
+                return _mesh_unit(ctx, case, impls[u.impl], mesh_checks, u.with_load,
+                                  start=start, on_check=on_check)
+            check = next(c for c in studies if c.id == u.check)
+            on_check(0, check, dict(u.params), [])
+            return _study_unit(ctx, check, impls[u.impl], dict(u.params))
+
+        def failure(i, current, message):
+            u = units[i]
+            impl = impls[u.impl].name if u.impl >= 0 else "suite"
+            if current is None:  # before the first check: loading the mesh
+                if u.kind == "mesh":
+                    return Result("load", "Load and validate mesh", cases[u.case_index].name,
+                                  "suite", FAIL, LOAD_EQUATION, message=message)
+                current = (0, u.check, dict(u.params))
+            check = by_id[current[1]]
+            mesh = (cases[u.case_index].name if u.kind == "mesh"
+                    else check.mesh_label(quick))
+            return Result(check.id, check.title, mesh, impl, FAIL, check.equation,
+                          message=message, params=dict(current[2]),
+                          details={"unit_timeout_seconds": unit_timeout})
+
+        def unit_done():
+            if bar is not None:
+                bar.update(1)
+
+        order = sorted(range(len(units)), key=lambda i: units[i].kind != "study")
+        results = _supervise(units, order if workers > 1 else list(range(len(units))),
+                             run_unit, failure, workers=max(1, workers),
+                             timeout=float(unit_timeout), on_results=emit,
+                             on_unit_done=unit_done)
+    elif scheduler is None and (workers <= 1 or len(units) <= 1):
         ctx = Context(reference, quick)
         for i, u in enumerate(units):
             if u.kind == "mesh":
@@ -285,6 +469,7 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
                     bar.set_postfix_str(f"{u.check} {impls[u.impl].name} {dict(u.params)}")
                 check = next(c for c in studies if c.id == u.check)
                 results[i] = _study_unit(ctx, check, impls[u.impl], dict(u.params))
+            emit(results[i])
             if bar is not None:
                 bar.update(1)
     else:
@@ -308,6 +493,7 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
 
                 for fut in as_completed(futures):
                     results[futures[fut]] = fut.result()
+                    emit(results[futures[fut]])
                     if bar is not None:
                         bar.update(1)
     if bar is not None:
@@ -321,4 +507,67 @@ def summarize(results: list[Result]) -> dict[str, dict[str, int]]:
     for r in results:
         s = out.setdefault(r.implementation, {PASS: 0, FAIL: 0, SKIPPED: 0})
         s[r.status] += 1
+    return out
+
+
+COVERAGE_EQUATION = "a run passes only if it verified something (and what --require names)"
+
+
+def coverage(results: list[Result], impls: list[Implementation], checks: list[Check], *,
+             require: Iterable[str] = (), min_coverage: float = 0.0) -> list[Result]:
+    """Verdicts about the run itself, one set per implementation (check id ``coverage``):
+
+    - ``coverage[what=any]``: fails if no result of the implementation passed (everything
+      skipped is not a pass: e.g. a file adapter whose meshes match none of the run's);
+    - ``coverage[what=OPERATOR]`` for each ``require``\\ d operator: fails unless at least one
+      check that exercises it (:meth:`Check.uses`) passed;
+    - ``coverage[what=floor]`` if ``min_coverage > 0``: the fraction of the operators the
+      implementation provides that at least one passing check exercised, against the floor.
+
+    The reference is included (a reference that verified nothing is as vacuous)."""
+    by_id = {c.id: c for c in checks}
+    passed: dict[str, set[str]] = {}
+    any_pass: dict[str, int] = {}
+    skipped: dict[str, int] = {}
+    for r in results:
+        if r.status == PASS:
+            any_pass[r.implementation] = any_pass.get(r.implementation, 0) + 1
+            c = by_id.get(r.check)
+            if c is not None:
+                passed.setdefault(r.implementation, set()).update(c.uses(r.params))
+        elif r.status == SKIPPED:
+            skipped[r.implementation] = skipped.get(r.implementation, 0) + 1
+    out = []
+    for impl in impls:
+        n = impl.name
+        ok_ops = passed.get(n, set())
+        npass = any_pass.get(n, 0)
+        out.append(Result(
+            "coverage", "The run verified the implementation", "-", n,
+            PASS if npass else FAIL, COVERAGE_EQUATION, measured=npass, expected=1,
+            tolerance=1, comparison="ge", params={"what": "any"},
+            message="" if npass else (f"nothing verified: 0 passes, {skipped.get(n, 0)} "
+                                      "skipped (see the skip reasons)")))
+        for op in require:
+            ok = op in ok_ops
+            why = ("" if ok else f"no passing check exercises {op}" + (
+                f" ({impl.reason_unsupported(op)})" if not impl.supports(op) else ""))
+            out.append(Result("coverage", "Required operator verified", "-", n,
+                              PASS if ok else FAIL, COVERAGE_EQUATION, measured=int(ok),
+                              expected=1, tolerance=1, comparison="ge",
+                              params={"what": op}, message=why))
+        if min_coverage > 0:
+            from .adapters.registry import REGISTRY
+
+            provided = sorted(o for o in impl.provides if o in REGISTRY and REGISTRY[o].evaluable)
+            frac = (len([o for o in provided if o in ok_ops]) / len(provided)) if provided else 0.0
+            missing = [o for o in provided if o not in ok_ops]
+            out.append(Result(
+                "coverage", "Coverage floor", "-", n,
+                PASS if frac >= min_coverage else FAIL, COVERAGE_EQUATION,
+                measured=round(frac, 4), expected=min_coverage, tolerance=min_coverage,
+                comparison="ge", params={"what": "floor"},
+                message=f"{len(provided) - len(missing)}/{len(provided)} provided operators "
+                        "verified" + (f"; unverified: {', '.join(missing)}" if missing else ""),
+                details={"unverified": missing}))
     return out

@@ -249,15 +249,8 @@ class DefectAdapter(Implementation):
         self.name = f"defect:{defect.name}"
         self.description = defect.description
         self._inner = RefimplAdapter()
-        provides = set(self._inner.provides)
-        try:
-            from .adapters.dec import _RefimplDEC
-
-            self._dec = _RefimplDEC(self._inner)
-            provides |= set(self._dec.provides)
-        except ImportError:
-            self._dec = None
-        self.provides = frozenset(provides)
+        self._dec = self._inner  # refimpl's adapter gives the DEC operators too
+        self.provides = frozenset(self._inner.provides)
         self.unsupported_reasons = dict(self._inner.unsupported_reasons)
 
     @property

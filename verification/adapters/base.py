@@ -62,43 +62,21 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import AdapterOutputError, UnsupportedOperator
+from ..errors import UnsupportedOperator
+from . import registry
+from .registry import (FACE_CONNECTION_SYMMETRIES, MASS_KINDS, REGISTRY,  # noqa: F401
+                       VERTEX_SYMMETRIES)
 
-MASS_KINDS: tuple[str, ...] = ("galerkin", "barycentric", "voronoi", "mixed")
-
-MATRIX_OPERATORS: tuple[str, ...] = ("cotan_laplacian",) + tuple(
-    f"mass_matrix[{k}]" for k in MASS_KINDS
-)
+# Name groups, all read from the registry (built once there).
+MATRIX_OPERATORS: tuple[str, ...] = ("cotan_laplacian",) + registry.names("scalar")[1:-1]
 VECTOR_OPERATORS: tuple[str, ...] = ("angle_defect",)
-INTEGER_OPERATORS: tuple[str, ...] = (
-    "euler_characteristic",
-    "genus",
-    "n_boundary_loops",
-    "n_components",
-)
-OPERATORS: tuple[str, ...] = MATRIX_OPERATORS + VECTOR_OPERATORS + INTEGER_OPERATORS
-# Face-based operators (notes Part I), see the module docstring for layouts.
-FACE_OPERATORS: tuple[str, ...] = ("face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix")
-OPERATORS = OPERATORS + FACE_OPERATORS
-# Vertex-based operators (notes Part III), parametrized by the symmetry order n (power bundle):
-# ``vertex_connection_laplacian[n=N]`` / ``vertex_mass_matrix[n=N]`` / ``vertex_lumped_mass[n=N]``
-# are (nV, nV) complex128 Hermitian sparse matrices in the implementation's own vertex frames
-# (energy u^H A u = ∫|∇u|², u^H M u = ∫|u|²; lumped = a real diagonal mass);
-# ``vertex_face_curvature`` is (nF,) float64, the curvature of the discrete vector-field
-# connection per face in radians; ``vertex_smoothest_indices[n=N]`` is (nF,) int64, n times the
-# index per face of the implementation's smoothest n-direction field (measured with its own
-# connection). ``vertex_designed_indices[n=N]`` is (nF,) int64, n times the index per face of
-# the implementation's field *designed* with the singularities of
-# :func:`design_singularities` (V, F, N) (a suite-chosen, deterministic set; the implementation
-# may decline a set it cannot represent exactly by raising UnsupportedOperator with the reason).
-# Methods: ``vertex_operator(V, F, name, n)`` (n = None for the curvature).
-VERTEX_SYMMETRIES: tuple[int, ...] = (1, 2, 4)
-VERTEX_OPERATORS: tuple[str, ...] = tuple(
-    f"vertex_{op}[n={n}]"
-    for op in ("connection_laplacian", "mass_matrix", "lumped_mass", "smoothest_indices",
-               "designed_indices")
-    for n in VERTEX_SYMMETRIES
-) + ("vertex_face_curvature",)
+INTEGER_OPERATORS: tuple[str, ...] = registry.names("topology")
+FACE_OPERATORS: tuple[str, ...] = registry.names("face")
+VERTEX_OPERATORS: tuple[str, ...] = registry.names("vertex")
+FACE_CONNECTION_OPERATORS: tuple[str, ...] = registry.names("face_connection")
+DEC_OPERATORS: tuple[str, ...] = registry.names("dec")
+#: Every operator of the (V, F) protocol except DEC (kept for compatibility; see registry).
+OPERATORS: tuple[str, ...] = tuple(n for n in REGISTRY if REGISTRY[n].part != "dec")
 
 
 def design_singularities(V: np.ndarray, F: np.ndarray, n: int) -> dict:
@@ -133,26 +111,6 @@ def design_singularities(V: np.ndarray, F: np.ndarray, n: int) -> dict:
     return {int(good[j]): Fraction(1 if i < kp else -1, n) for i, j in enumerate(chosen)}
 
 
-OPERATORS = OPERATORS + VERTEX_OPERATORS
-# Face-based connection operators (notes Part I §5–§6), frame independent:
-# ``face_vertex_holonomy`` (nV,) float64 radians: rotation of the implementation's discrete
-# Levi-Civita transport once around the counter-clockwise face loop of each interior vertex
-# (any branch; compared modulo 2π), NaN at boundary vertices;
-# ``face_nfield_energy[n=N]`` (nF, nF) complex128 Hermitian PSD sparse: the implementation's
-# energy of face n-fields in the power representation, in its own face frames (the suite
-# supplies the mass diag(|t|), Eq. 7); ``face_smoothest_indices[n=N]`` (nV,) int64: n times the
-# index at each vertex of the implementation's smoothest face n-field (0 at boundary vertices).
-# Method ``face_connection_operator(V, F, name, n)``. Indices of a *given* field: the method
-# ``face_field_indices(V, F, field, n)`` -> (nV,) int64, n × index (field (nF, 3) world
-# vectors, the representative of an n-RoSy); the checks reach it through ``field_indices``.
-FACE_CONNECTION_SYMMETRIES: tuple[int, ...] = (1, 2, 4, 6)
-FACE_CONNECTION_OPERATORS: tuple[str, ...] = ("face_vertex_holonomy",) + tuple(
-    f"face_{op}[n={n}]" for op in ("nfield_energy", "smoothest_indices")
-    for n in FACE_CONNECTION_SYMMETRIES
-) + tuple(f"face_field_indices[n={n}]" for n in FACE_CONNECTION_SYMMETRIES)
-OPERATORS = OPERATORS + FACE_CONNECTION_OPERATORS
-
-
 def mass_key(kind: str) -> str:
     """Canonical operator name of the mass matrix of ``kind`` (e.g. ``mass_matrix[galerkin]``)."""
     if kind not in MASS_KINDS:
@@ -171,6 +129,8 @@ class Implementation:
     name: ClassVar[str] = "abstract"
     description: ClassVar[str] = ""
     provides: frozenset[str] = frozenset()
+    #: Capabilities beyond the (V, F) operators, names from ``registry.CAPABILITIES``.
+    capabilities: frozenset[str] = frozenset()
     unsupported_reasons: dict[str, str] = {}
 
     # -- metadata ---------------------------------------------------------------------------
@@ -236,60 +196,47 @@ class Implementation:
         op = f"face_field_indices[n={n}]"
         if not self.supports(op):
             raise UnsupportedOperator(self.name, op, self.reason_unsupported(op))
-        out = np.asarray(self.face_field_indices(V, F, field, n))
-        if out.shape != (V.shape[0],) or not np.issubdtype(out.dtype, np.integer):
-            raise AdapterOutputError(f"{self.name}.{op} must be ({V.shape[0]},) integers")
-        return out.astype(np.int64)
+        return registry.validate(registry.lookup(op), self.face_field_indices(V, F, field, n),
+                                 self.name, V.shape[0], F.shape[0], None, F)
+
+    def dec_d0(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "dec_d0")
+
+    def dec_d1(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "dec_d1")
+
+    def dec_star0(self, V: np.ndarray, F: np.ndarray, kind: str) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, f"dec_star0[{kind}]")
+
+    def dec_star1(self, V: np.ndarray, F: np.ndarray, kind: str) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, f"dec_star1[{kind}]")
+
+    def dec_star2(self, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+        raise UnsupportedOperator(self.name, "dec_star2")
+
+    # -- capabilities beyond (V, F) operators --------------------------------------------------
+    def intrinsic(self):
+        """An object giving this implementation's operators on an *intrinsic* mesh (faces and
+        squared edge lengths, no positions), or None (the default: positions only).
+
+        The object has ``provides`` (a subset of ``cotan_laplacian``, ``mass_matrix[KIND]``,
+        ``angle_defect``, and ``harmonic`` for a harmonic 1-form basis), optionally
+        ``reasons`` ({name: why missing}), and methods ``cotan_laplacian(F, l2)``,
+        ``mass_matrix(F, l2, kind)``, ``angle_defect(F, l2)`` with the canonical conventions
+        (``F`` (nF, 3) int64, ``l2`` (nF, 3) squared lengths of the edge opposite each
+        corner). Declaring ``"intrinsic"`` in :attr:`capabilities` and returning such an
+        object is the hook for edge-length libraries; the flat-torus studies use it."""
+        return None
 
     # -- uniform, validated access used by the checks ----------------------------------------
     def evaluate(self, operator: str, V: np.ndarray, F: np.ndarray):
-        """Evaluate a canonical operator and validate its type and shape.
+        """Evaluate a canonical operator and validate its type and shape (as declared in
+        :mod:`verification.adapters.registry`).
 
         Raises :class:`UnsupportedOperator` if not provided and :class:`AdapterOutputError` if
         the result has the wrong shape/type (a finding about the implementation).
         """
-        if not self.supports(operator):
-            raise UnsupportedOperator(self.name, operator, self.reason_unsupported(operator))
-        nV = V.shape[0]
-        if operator.startswith("mass_matrix["):
-            out = self.mass_matrix(V, F, operator[len("mass_matrix[") : -1])
-            return _as_square_csr(out, nV, self.name, operator)
-        if operator == "cotan_laplacian":
-            return _as_square_csr(self.cotan_laplacian(V, F), nV, self.name, operator)
-        if operator == "angle_defect":
-            out = np.asarray(self.angle_defect(V, F), dtype=np.float64)
-            if out.shape != (nV,):
-                raise AdapterOutputError(
-                    f"{self.name}.angle_defect returned shape {out.shape}, expected ({nV},)"
-                )
-            return out
-        if operator in INTEGER_OPERATORS:
-            out = getattr(self, operator)(V, F)
-            if isinstance(out, (bool, np.bool_)) or not isinstance(out, (int, np.integer)):
-                raise AdapterOutputError(
-                    f"{self.name}.{operator} returned {type(out).__name__}, expected int"
-                )
-            return int(out)
-        if operator in FACE_OPERATORS:
-            return _face_output(getattr(self, operator)(V, F), V, F, self.name, operator)
-        if operator in VERTEX_OPERATORS:
-            return _vertex_output(self, operator, V, F)
-        if operator in FACE_CONNECTION_OPERATORS and not operator.startswith("face_field_"):
-            return _face_connection_output(self, operator, V, F)
-        raise ValueError(f"unknown operator {operator!r}; expected one of {OPERATORS}")
-
-
-def _as_square_csr(A, n: int, impl: str, operator: str) -> sp.csr_matrix:
-    if not sp.issparse(A):
-        raise AdapterOutputError(f"{impl}.{operator} returned {type(A).__name__}, not scipy.sparse")
-    if A.shape != (n, n):
-        raise AdapterOutputError(f"{impl}.{operator} has shape {A.shape}, expected ({n}, {n})")
-    # Any sparse layout (CSC, COO) is a legitimate library choice and is converted; a
-    # non-float64 dtype is rejected because float32 cannot meet 1e-12 parity and silently
-    # upcasting would hide where the precision went.
-    if A.dtype != np.float64:
-        raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
-    return sp.csr_matrix(A)
+        return registry.evaluate(self, operator, V, F)
 
 
 def canonical_edges(F: np.ndarray) -> np.ndarray:
@@ -297,59 +244,3 @@ def canonical_edges(F: np.ndarray) -> np.ndarray:
     F = np.asarray(F, dtype=np.int64)
     pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
     return np.unique(pairs, axis=0)
-
-
-def _face_output(A, V: np.ndarray, F: np.ndarray, impl: str, operator: str) -> sp.csr_matrix:
-    nV, nF = V.shape[0], F.shape[0]
-    nE = len(canonical_edges(F))
-    shape = {"face_gradient": (3 * nF, nV), "cr_gradient": (3 * nF, nE),
-             "cr_laplacian": (nE, nE), "cr_mass_matrix": (nE, nE)}[operator]
-    if not sp.issparse(A):
-        raise AdapterOutputError(f"{impl}.{operator} returned {type(A).__name__}, not scipy.sparse")
-    if A.shape != shape:
-        raise AdapterOutputError(f"{impl}.{operator} has shape {A.shape}, expected {shape}")
-    if A.dtype != np.float64:
-        raise AdapterOutputError(f"{impl}.{operator} has dtype {A.dtype}, expected float64")
-    return sp.csr_matrix(A)
-
-
-def _vertex_output(impl: "Implementation", operator: str, V: np.ndarray, F: np.ndarray):
-    nV, nF = V.shape[0], F.shape[0]
-    if operator == "vertex_face_curvature":
-        out = np.asarray(impl.vertex_operator(V, F, operator, None), dtype=np.float64)
-        if out.shape != (nF,):
-            raise AdapterOutputError(f"{impl.name}.{operator} has shape {out.shape}, expected ({nF},)")
-        return out
-    name, n = operator[len("vertex_"):-1].split("[n=")
-    out = impl.vertex_operator(V, F, name, int(n))
-    if name in ("smoothest_indices", "designed_indices"):
-        out = np.asarray(out)
-        if out.shape != (nF,) or not np.issubdtype(out.dtype, np.integer):
-            raise AdapterOutputError(f"{impl.name}.{operator} must be ({nF},) integers")
-        return out.astype(np.int64)
-    if not sp.issparse(out) or out.shape != (nV, nV):
-        raise AdapterOutputError(f"{impl.name}.{operator} must be a ({nV}, {nV}) scipy.sparse matrix")
-    if out.dtype != np.complex128:
-        raise AdapterOutputError(f"{impl.name}.{operator} has dtype {out.dtype}, expected complex128")
-    return sp.csr_matrix(out)
-
-
-def _face_connection_output(impl: "Implementation", operator: str, V: np.ndarray, F: np.ndarray):
-    nV, nF = V.shape[0], F.shape[0]
-    if operator == "face_vertex_holonomy":
-        out = np.asarray(impl.face_connection_operator(V, F, "vertex_holonomy", None), dtype=np.float64)
-        if out.shape != (nV,):
-            raise AdapterOutputError(f"{impl.name}.{operator} has shape {out.shape}, expected ({nV},)")
-        return out
-    name, n = operator[len("face_"):-1].split("[n=")
-    out = impl.face_connection_operator(V, F, name, int(n))
-    if name in ("smoothest_indices", "designed_indices"):
-        out = np.asarray(out)
-        if out.shape != (nV,) or not np.issubdtype(out.dtype, np.integer):
-            raise AdapterOutputError(f"{impl.name}.{operator} must be ({nV},) integers")
-        return out.astype(np.int64)
-    if not sp.issparse(out) or out.shape != (nF, nF):
-        raise AdapterOutputError(f"{impl.name}.{operator} must be a ({nF}, {nF}) scipy.sparse matrix")
-    if out.dtype != np.complex128:
-        raise AdapterOutputError(f"{impl.name}.{operator} has dtype {out.dtype}, expected complex128")
-    return sp.csr_matrix(out)

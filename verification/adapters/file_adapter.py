@@ -53,7 +53,6 @@ import scipy.sparse as sp
 from ..errors import AdapterOutputError, UnsupportedOperator, VerificationError
 from .base import (
     INTEGER_OPERATORS,
-    OPERATORS,
     VERTEX_OPERATORS,
     Implementation,
     canonical_edges,
@@ -63,12 +62,12 @@ from .base import (
 FORMAT = "refimpl-operators/1"
 MANIFEST_NAMES = ("manifest.json", "manifest.toml")
 
-try:  # the DEC part of the protocol is optional (added by the edge-based part)
-    from .dec import DEC_OPERATORS
-except ImportError:  # pragma: no cover
-    DEC_OPERATORS = ()
+from . import registry
+from .dec import DEC_OPERATORS
 
-ALL_FILE_OPERATORS: tuple[str, ...] = tuple(OPERATORS) + tuple(DEC_OPERATORS)
+# Every registered operator a file can hold (a given field's indices need the field).
+ALL_FILE_OPERATORS: tuple[str, ...] = tuple(n for n, o in registry.REGISTRY.items()
+                                            if o.evaluable)
 
 # convention key -> (operators it applies to, allowed values, canonical value)
 CONVENTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
@@ -147,8 +146,8 @@ def read_manifest(directory: Path) -> tuple[dict, Path]:
 
 def _validate_entry(where: str, op: str, entry) -> None:
     if op not in ALL_FILE_OPERATORS:
-        raise FileAdapterError(f"{where}: unknown operator name; canonical names are "
-                               f"{', '.join(ALL_FILE_OPERATORS)}")
+        raise FileAdapterError(f"{where}: unknown operator name{registry.suggest(op)} "
+                               "(canonical names: docs/protocol.md)")
     if not isinstance(entry, dict):
         raise FileAdapterError(f"{where}: must be a table with 'file' or 'value'")
     if op in INTEGER_OPERATORS:
@@ -211,24 +210,8 @@ def load_array(path: Path, sha256: str | None = None):
 
 
 def expected_shape(op: str, nV: int, nF: int, nE: int) -> tuple[int, ...]:
-    """Canonical shape of ``op`` (vectors as (n,))."""
-    if op in ("cotan_laplacian",) or op.startswith("mass_matrix["):
-        return (nV, nV)
-    if op == "angle_defect":
-        return (nV,)
-    if op == "face_gradient":
-        return (3 * nF, nV)
-    if op == "cr_gradient":
-        return (3 * nF, nE)
-    if op in ("cr_laplacian", "cr_mass_matrix"):
-        return (nE, nE)
-    if op == "vertex_face_curvature" or op.startswith("vertex_smoothest_indices"):
-        return (nF,)
-    if op.startswith("vertex_"):
-        return (nV, nV)
-    base = op.split("[")[0]
-    return {"dec_d0": (nE, nV), "dec_d1": (nF, nE), "dec_star0": (nV, nV),
-            "dec_star1": (nE, nE), "dec_star2": (nF, nF)}[base]
+    """Canonical shape of ``op`` (vectors as (n,)), from the operator registry."""
+    return registry.shape(op, nV, nF, nE)
 
 
 class _MeshTopo:
@@ -288,7 +271,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
             A = A[:, 0]
         if A.shape != shape:
             raise FileAdapterError(f"{where}: shape {A.shape}, expected {shape} (or {shape[0]}x1)")
-        if op.startswith("vertex_smoothest_indices"):
+        if registry.lookup(op).dtype == "int64":
             if not np.issubdtype(A.dtype, np.integer):
                 if not (np.issubdtype(A.dtype, np.floating) and np.all(A == np.round(A))):
                     raise FileAdapterError(f"{where}: dtype {A.dtype}, expected integers")

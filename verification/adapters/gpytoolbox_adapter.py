@@ -35,6 +35,7 @@ from .dec import canonical_edges
 
 class GpytoolboxAdapter(Implementation):
     name = "gpytoolbox"
+    capabilities = frozenset({"intrinsic"})
     description = "gpytoolbox (DEC operators dec_d0, dec_d1, dec_h0, dec_h1, dec_h2)"
 
     def __init__(self) -> None:
@@ -99,3 +100,33 @@ class GpytoolboxAdapter(Implementation):
         h2 = sp.csr_matrix(self._gp.dec_h2(np.asarray(V), np.asarray(F))).diagonal()
         n = len(h2)
         return sp.csr_matrix((1.0 / h2, (np.arange(n), np.arange(n))), shape=(n, n))
+
+    def intrinsic(self):
+        return GpytoolboxIntrinsic()
+
+
+class GpytoolboxIntrinsic:
+    """gpytoolbox on intrinsic meshes: ``cotangent_laplacian_intrinsic`` (already positive
+    semi-definite), ``massmatrix_intrinsic`` ('full', 'barycentric', 'voronoi' = mixed) and
+    ``angle_defect_intrinsic``."""
+
+    provides = frozenset({"cotan_laplacian", "angle_defect", "mass_matrix[galerkin]",
+                          "mass_matrix[barycentric]", "mass_matrix[mixed]"})
+    reasons = {"mass_matrix[voronoi]": "gpytoolbox has no signed circumcentric mass",
+               "harmonic": "gpytoolbox has no harmonic 1-form basis"}
+
+    def __init__(self):
+        import gpytoolbox
+
+        self._gp = gpytoolbox
+        self._types = {"galerkin": "full", "barycentric": "barycentric", "mixed": "voronoi"}
+
+    def cotan_laplacian(self, F, l2):
+        return sp.csr_matrix(self._gp.cotangent_laplacian_intrinsic(l2, F, n=int(F.max()) + 1))
+
+    def mass_matrix(self, F, l2, kind):
+        return sp.csr_matrix(self._gp.massmatrix_intrinsic(l2, F, n=int(F.max()) + 1,
+                                                           type=self._types[kind]))
+
+    def angle_defect(self, F, l2):
+        return np.asarray(self._gp.angle_defect_intrinsic(l2, F, n=int(F.max()) + 1))

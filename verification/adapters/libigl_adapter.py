@@ -38,6 +38,7 @@ from .base import Implementation, mass_key
 
 class LibiglAdapter(Implementation):
     name = "libigl"
+    capabilities = frozenset({"intrinsic"})
     description = "libigl Python bindings (igl.cotmatrix, igl.massmatrix, igl.gaussian_curvature)"
 
     def __init__(self, cross_field: bool = False) -> None:
@@ -182,6 +183,35 @@ class LibiglAdapter(Implementation):
         mismatch = self._igl.cross_field_mismatch(V, F, c1, c2, True)
         _, index = self._igl.find_cross_field_singularities(V, F, mismatch)
         return np.asarray(index, dtype=np.int64)
+
+
+    def intrinsic(self):
+        return LibiglIntrinsic()
+
+
+class LibiglIntrinsic:
+    """libigl on intrinsic meshes: ``igl.cotmatrix_intrinsic`` (negated: libigl's is negative
+    semi-definite) and ``igl.massmatrix_intrinsic`` (FULL, BARYCENTRIC, VORONOI = mixed)."""
+
+    provides = frozenset({"cotan_laplacian", "mass_matrix[galerkin]",
+                          "mass_matrix[barycentric]", "mass_matrix[mixed]"})
+    reasons = {"mass_matrix[voronoi]": "libigl has no signed circumcentric mass",
+               "angle_defect": "libigl's Python bindings have no intrinsic angle defect",
+               "harmonic": "libigl has no harmonic 1-form basis"}
+
+    def __init__(self):
+        import igl
+
+        self._igl = igl
+        self._types = {"galerkin": igl.MASSMATRIX_TYPE_FULL,
+                       "barycentric": igl.MASSMATRIX_TYPE_BARYCENTRIC,
+                       "mixed": igl.MASSMATRIX_TYPE_VORONOI}
+
+    def cotan_laplacian(self, F, l2):
+        return -sp.csr_matrix(self._igl.cotmatrix_intrinsic(np.sqrt(l2), F))
+
+    def mass_matrix(self, F, l2, kind):
+        return sp.csr_matrix(self._igl.massmatrix_intrinsic(np.sqrt(l2), F, self._types[kind]))
 
 
 def cross_field_subject() -> LibiglAdapter:

@@ -12,13 +12,14 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .base import (FACE_CONNECTION_OPERATORS, INTEGER_OPERATORS, MASS_KINDS, VERTEX_OPERATORS,
-                   Implementation, mass_key)
+from .base import (DEC_OPERATORS, FACE_CONNECTION_OPERATORS, INTEGER_OPERATORS, MASS_KINDS,
+                   VERTEX_OPERATORS, Implementation, canonical_edges, mass_key)
 
 
 class RefimplAdapter(Implementation):
     name = "refimpl"
     description = "refimpl (this repository): the reference implementation"
+    capabilities = frozenset({"intrinsic"})
 
     def __init__(self) -> None:
         import refimpl  # noqa: F401  (fail early and clearly if refimpl is not importable)
@@ -48,6 +49,13 @@ class RefimplAdapter(Implementation):
             provides.update(VERTEX_OPERATORS)
         if face is not None and hasattr(face, "smoothest_field"):
             provides.update(FACE_CONNECTION_OPERATORS)
+        try:
+            import refimpl.edge  # noqa: F401
+        except ImportError as exc:
+            self.unsupported_reasons.update({op: f"refimpl.edge not importable: {exc}"
+                                             for op in DEC_OPERATORS})
+        else:
+            provides.update(DEC_OPERATORS)
         self.provides = frozenset(provides)
 
     def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
@@ -165,3 +173,70 @@ class RefimplAdapter(Implementation):
 
     def face_field_indices(self, V, F, field, n: int):
         return self._refimpl.face.index_numerators(self.mesh(V, F), field, n)
+
+    # -- DEC (refimpl.edge, notes Part II) -----------------------------------------------------
+    def dec_d0(self, V, F):
+        return self._refimpl.edge.d0(self.mesh(V, F))
+
+    def dec_d1(self, V, F):
+        return self._refimpl.edge.d1(self.mesh(V, F))
+
+    def dec_star0(self, V, F, kind):
+        return self._refimpl.edge.star0(self.mesh(V, F), kind)
+
+    def dec_star1(self, V, F, kind):
+        return self._refimpl.edge.star1(self.mesh(V, F), kind)
+
+    def dec_star2(self, V, F):
+        return self._refimpl.edge.star2(self.mesh(V, F))
+
+    # -- intrinsic meshes (TriMesh.from_lengths) -----------------------------------------------
+    def intrinsic(self):
+        return RefimplIntrinsic()
+
+
+class RefimplIntrinsic:
+    """refimpl's operators on an intrinsic mesh (:meth:`refimpl.TriMesh.from_lengths`), in the
+    form :meth:`Implementation.intrinsic` documents; ``harmonic`` also gives the harmonic
+    1-form basis (refimpl.edge)."""
+
+    provides = frozenset({"cotan_laplacian", "angle_defect", "harmonic",
+                          *(mass_key(k) for k in MASS_KINDS)})
+    reasons: dict = {}
+
+    def __init__(self):
+        import refimpl
+        import refimpl.edge
+
+        self._r = refimpl
+        self._key = None
+
+    def mesh(self, F, l2):
+        if self._key is not None and self._key[0] is F and self._key[1] is l2:
+            return self._key[2]
+        E = canonical_edges(F)
+        nV = int(F.max()) + 1
+        code = E[:, 0] * nV + E[:, 1]
+        lo, hi = np.minimum(F[:, [1, 2, 0]], F[:, [2, 0, 1]]), np.maximum(
+            F[:, [1, 2, 0]], F[:, [2, 0, 1]])
+        idx = np.searchsorted(code, (lo * nV + hi).ravel())
+        lengths = np.empty(len(E))
+        lengths[idx] = np.sqrt(l2.ravel())
+        m = self._r.TriMesh.from_lengths(F, lengths)
+        self._key = (F, l2, m)
+        return m
+
+    def cotan_laplacian(self, F, l2):
+        return self._r.cotan_laplacian(self.mesh(F, l2))
+
+    def mass_matrix(self, F, l2, kind):
+        return self._r.mass_matrix(self.mesh(F, l2), kind)
+
+    def angle_defect(self, F, l2):
+        return np.asarray(self.mesh(F, l2).angle_defects)
+
+    def harmonic(self, F, l2, kind):
+        m = self.mesh(F, l2)
+        e = self._r.edge
+        return (e.harmonic_dimension(m), e.harmonic_basis(m, kind=kind, orthonormal=False),
+                e.d0(m), e.d1(m), e.star1(m, kind).diagonal())

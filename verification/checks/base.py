@@ -15,6 +15,9 @@ from ..corpus import MeshCase
 PASS, FAIL, SKIPPED = "pass", "fail", "skipped"
 EPS = float(np.finfo(np.float64).eps)
 
+from ..profile import (DEFAULT_PARITY_TOL, PRECISIONS, eps, parity_tol,  # noqa: E402,F401
+                       precision, scaled, set_profile)
+
 
 @dataclass
 class Result:
@@ -157,6 +160,16 @@ class Check:
 
     def required(self, params: dict) -> tuple[str, ...]:
         return self.operators
+
+    def uses(self, params: dict) -> frozenset[str]:
+        """Registered operators this check exercises with ``params`` (for ``--require`` and
+        the coverage floor): :meth:`required` plus the DEC operators the check resolves
+        itself (``dec_ops``/``OPS``)."""
+        from ..adapters.registry import REGISTRY
+
+        ops = set(self.required(params)) | set(getattr(self, "dec_ops", ())) | set(
+            getattr(self, "OPS", ()))
+        return frozenset(o for o in ops if o in REGISTRY)
 
     def run(self, ctx: Context, case: MeshCase, impl: Implementation, params: dict) -> Result:
         raise NotImplementedError(f"{type(self).__name__} is a study; use run_study")

@@ -39,8 +39,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..adapters import registry
 from ..adapters.base import canonical_edges
-from .base import EPS, Check
+from ..adapters.dec import evaluate_dec, supports_dec
+from .base import Check, eps
 
 SAFETY = 64.0
 
@@ -125,12 +127,12 @@ def _deviation(A: sp.csr_matrix, expected: np.ndarray, scale: np.ndarray):
     d = A.diagonal()
     off = A - sp.diags(d)
     off.eliminate_zeros()
-    tol = SAFETY * EPS * np.maximum(scale, np.finfo(float).tiny)
+    tol = SAFETY * eps() * np.maximum(scale, np.finfo(float).tiny)
     ratio = np.abs(d - expected) / tol
     worst = int(np.argmax(ratio)) if len(ratio) else 0
     r = float(ratio.max()) if len(ratio) else 0.0
     if off.nnz:
-        r = max(r, float(np.abs(off.data).max() / (SAFETY * EPS * np.abs(expected).max())))
+        r = max(r, float(np.abs(off.data).max() / (SAFETY * eps() * np.abs(expected).max())))
     return r, worst
 
 
@@ -173,25 +175,23 @@ class StarClosedForm(_ClosedForm):
                 "(notes Part II; adapters/dec.py)")
 
     def variants(self):
-        return [{"star": s} for s in ("dec_star0[circumcentric]", "dec_star0[barycentric]",
-                                      "dec_star1[circumcentric]", "dec_star1[barycentric]",
-                                      "dec_star2")]
+        return [{"star": s} for s in registry.names("dec") if s.startswith("dec_star")]
+
+    def uses(self, params):
+        return frozenset({params["star"]})
 
     def run(self, ctx, case, impl, params):
-        try:
-            from ..adapters.dec import evaluate_dec, supports_dec
-        except ImportError:  # pragma: no cover
-            return self.skip(case.name, impl.name, params, "no DEC protocol in this suite")
         op = params["star"]
         if not supports_dec(impl, op):
             return self.skip(case.name, impl.name, params, f"{impl.name} does not provide {op}")
         A = evaluate_dec(impl, op, case.V, case.F)
         V, F = case.V, case.F
-        if op.startswith("dec_star0"):
-            kind = "voronoi" if "circumcentric" in op else "barycentric"
-            expected, scale = lumped_mass(V, F, kind)
-        elif op.startswith("dec_star1"):
-            expected, scale = star1(V, F, op[len("dec_star1["):-1])
+        rec = registry.lookup(op)
+        kind = rec.param_dict.get("kind")
+        if rec.family == "dec_star0":
+            expected, scale = lumped_mass(V, F, "voronoi" if kind == "circumcentric" else kind)
+        elif rec.family == "dec_star1":
+            expected, scale = star1(V, F, kind)
         else:
             cot, _, area = _geometry(V, F)
             expected = 1.0 / area

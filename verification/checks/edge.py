@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..adapters.dec import canonical_edges, evaluate_dec, supports_dec
 from ..corpus import mean_edge_length
-from .base import EPS, FAIL, Check, max_abs, max_row_nnz
+from .base import FAIL, Check, eps, max_abs, max_row_nnz, parity_tol
 from .convergence import fit_rate
 
 PARITY_TOL = 1e-12
@@ -91,7 +91,7 @@ class CodifferentialLaplacian(_Edge):
         L = ctx.op(impl, "cotan_laplacian")
         A = (D0.T @ S1 @ D0).tocsr()
         return self.make(case.name, impl.name, params, measured=max_abs(A - L) / max_abs(L),
-                         expected=0.0, tolerance=16 * max_row_nnz(L) * EPS, comparison="le")
+                         expected=0.0, tolerance=16 * max_row_nnz(L) * eps(), comparison="le")
 
 
 class StokesLinear(_Edge):
@@ -120,7 +120,7 @@ class StokesLinear(_Edge):
         e1 = np.abs(ops["dec_d1"] @ c - flux).max() / (np.abs(A).max() * R * h)
         e0 = np.abs(ops["dec_d0"] @ (V @ g) - d @ g).max() / (np.abs(g).max() * h)
         return self.make(case.name, impl.name, params, measured=max(e1, e0), expected=0.0,
-                         tolerance=64 * EPS * R / h, comparison="le",
+                         tolerance=64 * eps() * R / h, comparison="le",
                          details={"d1_error": e1, "d0_error": e0})
 
 
@@ -261,7 +261,7 @@ class FreeBoundaryClosure(_Edge):
             worst = max(worst, div, curl)
         tang = np.abs(D0.T @ (S1 @ ((V[E[:, 1]] - V[E[:, 0]]) @ Vt[0]))).max() / scale
         return self.make(case.name, impl.name, params, measured=worst, expected=0.0,
-                         tolerance=64 * EPS, comparison="le",
+                         tolerance=64 * eps(), comparison="le",
                          details={"tangential_closure_residual": float(tang)})
 
 
@@ -276,6 +276,9 @@ class DecParity(_Edge):
         from ..adapters.dec import DEC_OPERATORS
 
         return [{"operator": op} for op in DEC_OPERATORS]
+
+    def uses(self, params):
+        return frozenset({params["operator"]})
 
     def run(self, ctx, case, impl, params):
         op = params["operator"]
@@ -295,7 +298,7 @@ class DecParity(_Edge):
         fro = float(np.sqrt((D.data ** 2).sum())) / nb if nb else math.inf
         mx = max_abs(D) / max_abs(B) if max_abs(B) else math.inf
         return self.make(case.name, impl.name, params, measured=max(fro, mx), expected=0.0,
-                         tolerance=PARITY_TOL, comparison="le",
+                         tolerance=parity_tol(), comparison="le",
                          details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name})
 
 

@@ -22,7 +22,7 @@ from refimpl.linalg import spd_factor
 
 from ..adapters.base import canonical_edges
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, Result, max_abs
+from .base import FAIL, Check, Result, max_abs, scaled
 from .convergence import RATE_TOL, fit_rate, sphere_spectrum
 from .parity import _Parity
 
@@ -117,7 +117,8 @@ class _FaceCheck(Check):
 
     def _result(self, case, impl, params, rel, details=None):
         return self.make(case.name, impl.name, params, measured=rel, expected=0.0,
-                         tolerance=IDENTITY_TOL, comparison="le", details=details or {})
+                         tolerance=scaled(IDENTITY_TOL), comparison="le",
+                         details=details or {})
 
 
 class CRAveraging(_FaceCheck):
@@ -165,7 +166,7 @@ class CRPairingCounterexample(_FaceCheck):
         n, a = _normals_areas(case.V, case.F)
         P = Gcr.T @ sp.diags(np.repeat(a, 3)) @ _rotation(n) @ Gcr
         return self.make(case.name, impl.name, params, measured=max_abs(P), expected=2.0,
-                         tolerance=1e-10, comparison="abs")
+                         tolerance=scaled(1e-10), comparison="abs")
 
 
 class Eq12Laplacian(_FaceCheck):
@@ -335,7 +336,7 @@ class SphereDecompositionRate(_Study):
         out = [self._rate_result(label, impl, {**params, "part": "gradient"}, hs, eg, {}),
                self._rate_result(label, impl, {**params, "part": "rotated_gradient"}, hs, er, {})]
         out.append(self.make(label, impl.name, {**params, "part": "harmonic"}, measured=max(eh),
-                             expected=0.0, tolerance=1e-10, comparison="le",
+                             expected=0.0, tolerance=scaled(1e-10), comparison="le",
                              message="genus 0: the harmonic part must vanish at every level"))
         return out
 

@@ -19,7 +19,7 @@ import scipy.sparse.linalg as sla
 from refimpl.linalg import shift_invert_operator
 
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, Result
+from .base import FAIL, Check, Result, scaled
 from .convergence import RATE_TOL, fit_rate
 from .face import _normals_areas
 
@@ -67,12 +67,12 @@ class HolonomyAngleDefect(Check):
         kappa, bv, _ = _angle_defects(case.V, case.F)
         if not np.all(np.isfinite(H[~bv])):
             return self.make(case.name, impl.name, params, measured=float("nan"), expected=0.0,
-                             tolerance=HOLONOMY_TOL, comparison="le",
+                             tolerance=scaled(HOLONOMY_TOL), comparison="le",
                              message="non-finite holonomy at an interior vertex")
         res = np.abs(_wrap(H[~bv] - kappa[~bv]))
         worst = int(np.flatnonzero(~bv)[np.argmax(res)]) if res.size else -1
         return self.make(case.name, impl.name, params, measured=float(res.max(initial=0.0)),
-                         expected=0.0, tolerance=HOLONOMY_TOL, comparison="le",
+                         expected=0.0, tolerance=scaled(HOLONOMY_TOL), comparison="le",
                          details={"worst_vertex": worst})
 
 

@@ -60,7 +60,7 @@ import scipy.sparse.linalg as sla
 
 from ..adapters.base import MASS_KINDS
 from ..adapters.dec import canonical_edges
-from .base import EPS, Check
+from .base import Check, eps
 from .convergence import count_below, fit_rate
 
 LATTICES = {"rect": (1.0, 0.8, 0.0), "hex": (1.0, math.sqrt(3) / 2, -0.5)}
@@ -150,109 +150,23 @@ def lowest_eigenvalues(L, M, n_keep: int, k: int) -> tuple[np.ndarray, int]:
                        f"expected {n_keep}")
 
 
-# --------------------------------------------------------------------- intrinsic bridges
-class _RefimplIntrinsic:
-    provides = frozenset({"cotan_laplacian", "angle_defect", "harmonic",
-                          *(f"mass_matrix[{k}]" for k in MASS_KINDS)})
-
-    def __init__(self):
-        import refimpl
-        import refimpl.edge
-
-        self._r = refimpl
-        self._key = None
-
-    def mesh(self, F, l2):
-        if self._key is not None and self._key[0] is F and self._key[1] is l2:
-            return self._key[2]
-        E = canonical_edges(F)
-        nV = int(F.max()) + 1
-        code = E[:, 0] * nV + E[:, 1]
-        lo, hi = np.minimum(F[:, [1, 2, 0]], F[:, [2, 0, 1]]), np.maximum(
-            F[:, [1, 2, 0]], F[:, [2, 0, 1]])
-        idx = np.searchsorted(code, (lo * nV + hi).ravel())
-        lengths = np.empty(len(E))
-        lengths[idx] = np.sqrt(l2.ravel())
-        m = self._r.TriMesh.from_lengths(F, lengths)
-        self._key = (F, l2, m)
-        return m
-
-    def cotan_laplacian(self, F, l2):
-        return self._r.cotan_laplacian(self.mesh(F, l2))
-
-    def mass_matrix(self, F, l2, kind):
-        return self._r.mass_matrix(self.mesh(F, l2), kind)
-
-    def angle_defect(self, F, l2):
-        return np.asarray(self.mesh(F, l2).angle_defects)
-
-    def harmonic(self, F, l2, kind):
-        m = self.mesh(F, l2)
-        e = self._r.edge
-        return (e.harmonic_dimension(m), e.harmonic_basis(m, kind=kind, orthonormal=False),
-                e.d0(m), e.d1(m), e.star1(m, kind).diagonal())
-
-
-class _LibiglIntrinsic:
-    provides = frozenset({"cotan_laplacian", "mass_matrix[galerkin]",
-                          "mass_matrix[barycentric]", "mass_matrix[mixed]"})
-    reasons = {"mass_matrix[voronoi]": "libigl has no signed circumcentric mass",
-               "angle_defect": "libigl's Python bindings have no intrinsic angle defect",
-               "harmonic": "libigl has no harmonic 1-form basis"}
-
-    def __init__(self):
-        import igl
-
-        self._igl = igl
-        self._types = {"galerkin": igl.MASSMATRIX_TYPE_FULL,
-                       "barycentric": igl.MASSMATRIX_TYPE_BARYCENTRIC,
-                       "mixed": igl.MASSMATRIX_TYPE_VORONOI}
-
-    def cotan_laplacian(self, F, l2):  # libigl's is negative semi-definite
-        return -sp.csr_matrix(self._igl.cotmatrix_intrinsic(np.sqrt(l2), F))
-
-    def mass_matrix(self, F, l2, kind):
-        return sp.csr_matrix(self._igl.massmatrix_intrinsic(np.sqrt(l2), F, self._types[kind]))
-
-
-class _GpytoolboxIntrinsic:
-    provides = frozenset({"cotan_laplacian", "angle_defect", "mass_matrix[galerkin]",
-                          "mass_matrix[barycentric]", "mass_matrix[mixed]"})
-    reasons = {"mass_matrix[voronoi]": "gpytoolbox has no signed circumcentric mass",
-               "harmonic": "gpytoolbox has no harmonic 1-form basis"}
-
-    def __init__(self):
-        import gpytoolbox
-
-        self._gp = gpytoolbox
-        self._types = {"galerkin": "full", "barycentric": "barycentric", "mixed": "voronoi"}
-
-    def cotan_laplacian(self, F, l2):  # already positive semi-definite
-        return sp.csr_matrix(self._gp.cotangent_laplacian_intrinsic(l2, F, n=int(F.max()) + 1))
-
-    def mass_matrix(self, F, l2, kind):
-        return sp.csr_matrix(self._gp.massmatrix_intrinsic(l2, F, n=int(F.max()) + 1,
-                                                           type=self._types[kind]))
-
-    def angle_defect(self, F, l2):
-        return np.asarray(self._gp.angle_defect_intrinsic(l2, F, n=int(F.max()) + 1))
-
-
-_BRIDGES = {"refimpl": _RefimplIntrinsic, "libigl": _LibiglIntrinsic,
-            "gpytoolbox": _GpytoolboxIntrinsic}
-
-
+# --------------------------------------------------------------------- intrinsic entry points
 def intrinsic_provider(impl):
-    """(bridge, None) for an implementation with an intrinsic (edge-length) entry point, or
-    (None, reason)."""
-    cls = _BRIDGES.get(getattr(impl, "name", None))
-    if cls is None:
+    """(bridge, None) for an implementation that declares the ``intrinsic`` capability and
+    returns its edge-length entry point from ``intrinsic()``
+    (:meth:`verification.adapters.base.Implementation.intrinsic`), or (None, reason)."""
+    hook = getattr(impl, "intrinsic", None)
+    if "intrinsic" not in getattr(impl, "capabilities", ()) or hook is None:
         return None, (f"{impl.name} takes vertex positions only; the flat torus is an "
-                      "intrinsic mesh (edge lengths, no embedding)")
+                      "intrinsic mesh (edge lengths, no embedding); an adapter declares "
+                      "capabilities = {'intrinsic'} and intrinsic() to be run here")
     try:
-        return cls(), None
+        bridge = hook()
     except ImportError as exc:
         return None, f"{impl.name} not importable: {exc}"
+    if bridge is None:
+        return None, f"{impl.name}.intrinsic() returned None"
+    return bridge, None
 
 
 def _bridge_for(impl, op):
@@ -366,7 +280,7 @@ class FlatTorusAngleDefect(_FlatTorusStudy):
         except Exception as exc:  # noqa: BLE001
             return [self.error(label, impl.name, params, exc)]
         return [self.make(label, impl.name, params, measured=worst / (2 * np.pi), expected=0.0,
-                          tolerance=DEFECT_TOL * EPS, comparison="le",
+                          tolerance=DEFECT_TOL * eps(), comparison="le",
                           details={"max_abs_defect": per, "lattices": list(LATTICES)})]
 
 
@@ -442,15 +356,15 @@ class FlatTorusHarmonicSpan(_Harmonic):
             closed.append(c1)
             coclosed.append(c2)
             span.append(r)
-            ratio = max(ratio, c1 / (IDENTITY_TOL * EPS), c2 / (IDENTITY_TOL * EPS),
-                        r / (EPS * n**3))
+            ratio = max(ratio, c1 / (IDENTITY_TOL * eps()), c2 / (IDENTITY_TOL * eps()),
+                        r / (eps() * n**3))
         return [self.make(label, impl.name, params, measured=ratio, expected=0.0,
                           tolerance=1.0, comparison="le",
                           details={"levels": list(self.levels(ctx.quick)),
                                    "closed_rel": closed, "coclosed_rel": coclosed,
                                    "span_residual_rel": span,
-                                   "bounds": {"closed": IDENTITY_TOL * EPS,
-                                              "coclosed": IDENTITY_TOL * EPS,
+                                   "bounds": {"closed": IDENTITY_TOL * eps(),
+                                              "coclosed": IDENTITY_TOL * eps(),
                                               "span": "eps n^3"}})]
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..adapters.base import mass_key
 from ..corpus import area_and_first_moment, mean_edge_length
-from .base import EPS, Check, Context, Result, max_abs, max_row_nnz
+from .base import Check, Context, Result, eps, max_abs, max_row_nnz
 
 
 def _counted_chi(case) -> tuple[int, str]:
@@ -43,7 +43,7 @@ class GaussBonnet(Check):
     def run(self, ctx: Context, case, impl, params) -> Result:
         K = ctx.op(impl, "angle_defect")
         chi, source = _counted_chi(case)
-        tol = 4 * math.pi * EPS * (3 * len(case.F) + len(case.V))
+        tol = 4 * math.pi * eps() * (3 * len(case.F) + len(case.V))
         return self.make(case.name, impl.name, params, measured=float(K.sum()),
                          expected=2 * math.pi * chi, tolerance=tol, comparison="abs",
                          details={"chi": chi, "expected_source": source})
@@ -67,7 +67,7 @@ class LaplacianConstantKernel(Check):
         resid = float(np.abs(L @ np.ones(L.shape[0])).max())
         k = max_row_nnz(L)
         return self.make(case.name, impl.name, params, measured=resid / norm if norm else math.inf,
-                         expected=0.0, tolerance=4 * k * EPS, comparison="le",
+                         expected=0.0, tolerance=4 * k * eps(), comparison="le",
                          details={"abs_residual": resid, "norm_inf": norm, "max_row_nnz": k})
 
 
@@ -84,7 +84,7 @@ class _Symmetry(Check):
         diff = max_abs(A - A.T)
         return self.make(case.name, impl.name, params,
                          measured=diff / scale if scale else math.inf, expected=0.0,
-                         tolerance=8 * EPS, comparison="le", details={"max_abs": scale})
+                         tolerance=8 * eps(), comparison="le", details={"max_abs": scale})
 
 
 class LaplacianSymmetry(_Symmetry):
@@ -139,7 +139,7 @@ class DirichletEnergyOfEmbedding(Check):
         energy = float(np.einsum("ij,ij->", X, L @ X))
         R = float(np.linalg.norm(X, axis=1).max())
         h = mean_edge_length(case.V, case.F)
-        tol = 16 * max_row_nnz(L) * EPS * R / h
+        tol = 16 * max_row_nnz(L) * eps() * R / h
         return self.make(case.name, impl.name, params, measured=abs(energy / (2 * area) - 1),
                          expected=0.0, tolerance=tol, comparison="le",
                          details={"energy": energy, "two_area": 2 * area, "R_over_h": R / h})
@@ -169,7 +169,7 @@ class MassTotalArea(Check):
         M = ctx.op(impl, mass_key(params["kind"]))
         area, _ = area_and_first_moment(case.V, case.F)
         total = float(M.sum())
-        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * EPS
+        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * eps()
         return self.make(case.name, impl.name, params, measured=abs(total / area - 1),
                          expected=0.0, tolerance=tol, comparison="le",
                          details={"total_mass": total, "area": area})
@@ -202,7 +202,7 @@ class MassFirstMoment(Check):
         got = np.asarray(M.sum(axis=0)).ravel() @ X
         R = float(np.linalg.norm(X, axis=1).max())
         err = float(np.abs(got - moment).max()) / (area * R)
-        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * EPS
+        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * eps()
         return self.make(case.name, impl.name, params, measured=err, expected=0.0,
                          tolerance=tol, comparison="le")
 

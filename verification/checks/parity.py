@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ..adapters.base import MASS_KINDS, mass_key
-from .base import Check, Context, Result, max_abs
+from .base import Check, Context, Result, max_abs, parity_tol
 
 PARITY_TOL = 1e-12
 
@@ -41,7 +41,7 @@ class _Parity(Check):
             fro = float(np.sqrt((D.data**2).sum())) / nb if nb else math.inf
             mx = max_abs(D) / mb if mb else math.inf
         return self.make(case.name, impl.name, params, measured=max(fro, mx), expected=0.0,
-                         tolerance=PARITY_TOL, comparison="le",
+                         tolerance=parity_tol(), comparison="le",
                          details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name})
 
 

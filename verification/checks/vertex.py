@@ -16,7 +16,7 @@ import scipy.sparse.linalg as sla
 
 from ..adapters.base import VERTEX_SYMMETRIES, design_singularities
 from ..corpus import mean_edge_length
-from .base import EPS, FAIL, Check, max_abs
+from .base import FAIL, Check, eps, max_abs
 from .convergence import fit_rate
 
 RATE_TOL = 0.15
@@ -53,7 +53,7 @@ class VertexGaussBonnet(Check):
     def run(self, ctx, case, impl, params):
         K = ctx.op(impl, "vertex_face_curvature")
         chi = case.expected.chi
-        tol = 8 * math.pi * EPS * (3 * len(case.F) + len(case.V))
+        tol = 8 * math.pi * eps() * (3 * len(case.F) + len(case.V))
         return self.make(case.name, impl.name, params, measured=float(K.sum()),
                          expected=2 * math.pi * chi, tolerance=tol, comparison="abs",
                          details={"chi": chi})
@@ -79,7 +79,7 @@ class VertexHermitian(Check):
         ra = max_abs(A - A.conj().T) / max_abs(A)
         rm = max_abs(M - M.conj().T) / max_abs(M)
         return self.make(case.name, impl.name, params, measured=max(ra, rm), expected=0.0,
-                         tolerance=8 * EPS, comparison="le",
+                         tolerance=8 * eps(), comparison="le",
                          details={"laplacian": ra, "mass": rm})
 
 

@@ -1,0 +1,184 @@
+"""The suite as a CI gate for other libraries (issue 14): no vacuous pass, validated
+``provides``, --require and the coverage floor."""
+
+import json
+import sys
+import textwrap
+
+import pytest
+
+from verification import cli
+
+
+@pytest.fixture()
+def adapter_module(tmp_path, monkeypatch):
+    """A third-party adapter module ``ciadapters`` importable as ``ciadapters:FACTORY``."""
+    (tmp_path / "ciadapters.py").write_text(textwrap.dedent('''
+        import numpy as np
+        from verification.adapters.base import Implementation
+        from verification.adapters.refimpl_adapter import RefimplAdapter
+        from verification.errors import UnsupportedOperator
+
+
+        class Nothing(Implementation):
+            """Claims a Laplacian but has it for no mesh: every result is skipped."""
+            name = "nothing"
+            provides = frozenset({"cotan_laplacian"})
+
+            def cotan_laplacian(self, V, F):
+                raise UnsupportedOperator(self.name, "cotan_laplacian", "no such mesh here")
+
+
+        class Typo(Implementation):
+            name = "typo"
+            provides = frozenset({"cotan_laplacain"})
+
+
+        class Hang(Implementation):
+            """A Laplacian that never returns (a pure numpy loop no thread can interrupt);
+            correct angle defects."""
+            name = "hang"
+            provides = frozenset({"cotan_laplacian", "angle_defect"})
+
+            def __init__(self):
+                self._r = RefimplAdapter()
+
+            def cotan_laplacian(self, V, F):
+                x = np.ones(3)
+                while True:
+                    x = np.sqrt(x)
+
+            def angle_defect(self, V, F):
+                return self._r.angle_defect(V, F)
+
+
+        class Float32(Implementation):
+            """refimpl's scalar operators computed, then stored, in float32 (as a GPU or
+            single-precision library would return them)."""
+            name = "float32"
+            provides = frozenset({"cotan_laplacian", "angle_defect", "mass_matrix[galerkin]",
+                                  "mass_matrix[barycentric]", "mass_matrix[mixed]"})
+
+            def __init__(self):
+                self._r = RefimplAdapter()
+
+            def cotan_laplacian(self, V, F):
+                return self._r.cotan_laplacian(V, F).astype(np.float32)
+
+            def mass_matrix(self, V, F, kind):
+                return self._r.mass_matrix(V, F, kind).astype(np.float32)
+
+            def angle_defect(self, V, F):
+                return self._r.angle_defect(V, F).astype(np.float32)
+
+
+        class AnglesOnly(Implementation):
+            """Correct angle defects (refimpl's), nothing else."""
+            name = "angles-only"
+            provides = frozenset({"angle_defect"})
+
+            def __init__(self):
+                self._r = RefimplAdapter()
+
+            def angle_defect(self, V, F):
+                return self._r.angle_defect(V, F)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("ciadapters", None)
+    return tmp_path
+
+
+def _run(tmp_path, *args):
+    out = tmp_path / "r.json"
+    code = cli.main([*args, "--json", str(out), "--no-progress"])
+    return code, json.loads(out.read_text())
+
+
+def _coverage(payload, impl):
+    return {r["params"]["what"]: r for r in payload["results"]
+            if r["check"] == "coverage" and r["implementation"] == impl}
+
+
+def test_an_implementation_with_nothing_verified_fails(adapter_module, tmp_path):
+    code, d = _run(tmp_path, "--impl", "ciadapters:Nothing", "--family", "icosphere-1",
+                   "--check", "identity.*", "--check", "parity.cotan_laplacian")
+    rs = [r for r in d["results"] if r["implementation"] == "nothing"
+          and r["check"] != "coverage"]
+    assert rs and all(r["status"] == "skipped" for r in rs)
+    assert code == 1
+    cov = _coverage(d, "nothing")["any"]
+    assert cov["status"] == "fail" and cov["measured"] == 0
+    assert "nothing verified" in cov["message"]
+
+
+def test_misspelled_provides_is_a_usage_error_naming_the_nearest(adapter_module, capsys):
+    assert cli.main(["--impl", "ciadapters:Typo", "--family", "icosphere-1",
+                     "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "'cotan_laplacain'" in err and "did you mean 'cotan_laplacian'" in err
+
+
+def test_require_and_coverage_floor(adapter_module, tmp_path, capsys):
+    args = ("--impl", "ciadapters:AnglesOnly", "--family", "icosphere-1",
+            "--check", "identity.*")
+    code, d = _run(tmp_path, *args, "--require", "angle_defect")
+    assert code == 0 and _coverage(d, "angles-only")["angle_defect"]["status"] == "pass"
+    code, d = _run(tmp_path, *args, "--require", "angle_defect", "cotan_laplacian")
+    cov = _coverage(d, "angles-only")
+    assert code == 1 and cov["cotan_laplacian"]["status"] == "fail"
+    assert "angles-only does not provide cotan_laplacian" in cov["cotan_laplacian"]["message"]
+    # the floor counts the provided operators with a passing check: 1/1 here
+    code, d = _run(tmp_path, *args, "--min-coverage", "1")
+    assert code == 0 and _coverage(d, "angles-only")["floor"]["measured"] == 1.0
+    # refimpl provides ~50 operators; the identity checks exercise a few of them only
+    code, d = _run(tmp_path, "--impl", "refimpl", "--family", "icosphere-1", "--check",
+                   "identity.*", "--min-coverage", "0.9")
+    floor = _coverage(d, "refimpl")["floor"]
+    assert code == 1 and floor["status"] == "fail" and floor["measured"] < 0.5
+    assert "unverified: " in floor["message"]
+    capsys.readouterr()
+    assert cli.main([*args, "--require", "angle_defekt", "--no-progress"]) == 2
+    assert "did you mean 'angle_defect'" in capsys.readouterr().err
+
+
+def test_a_hanging_operator_costs_its_time_limit_and_results_are_streamed(adapter_module,
+                                                                         tmp_path):
+    stream = tmp_path / "live.jsonl"
+    code, d = _run(tmp_path, "--impl", "ciadapters:Hang", "--family", "icosphere-1",
+                   "--check", "identity.*", "--unit-timeout", "3", "--stream", str(stream))
+    assert code == 1
+    rs = {r["key"]: r for r in d["results"] if r["implementation"] == "hang"}
+    lap = [r for k, r in rs.items() if k.startswith("identity.laplacian")]
+    assert lap and all(r["status"] == "fail" and r["message"] == "no result within 3 s"
+                       for r in lap)
+    # the run moved on: the checks after the hung one ran, in the same order as ever
+    assert rs["identity.gauss_bonnet"]["status"] == "pass"
+    lines = [json.loads(x) for x in stream.read_text().splitlines()]
+    assert {(r["key"], r["status"]) for r in lines if r["implementation"] == "hang"} == {
+        (k, r["status"]) for k, r in rs.items()}
+    assert [r["key"] for r in d["results"] if r["implementation"] == "hang"] == [
+        r["key"] for r in lines if r["implementation"] == "hang"]
+
+
+def test_a_float32_implementation_passes_its_profile_and_fails_float64(adapter_module,
+                                                                      tmp_path):
+    args = ("--impl", "ciadapters:Float32", "--family", "icosphere-2", "--check",
+            "identity.*", "--check", "parity.*", "--unit-timeout", "0")
+    code, d = _run(tmp_path, *args, "--precision", "float32")
+    rs = [r for r in d["results"] if r["implementation"] == "float32"]
+    ran = [r for r in rs if r["status"] != "skipped"]
+    assert code == 0 and len([r for r in ran if r["check"] != "coverage"]) >= 10
+    assert all(r["status"] == "pass" for r in ran)
+    par = [r for r in ran if r["check"].startswith("parity.")]
+    # float32 rounding is seen (far above float64's 1e-12) and within the float32 profile
+    assert par and max(r["measured"] for r in par) > 1e-9
+    assert all(r["tolerance"] == pytest.approx(1e-12 * 2.0**29) for r in par)
+    assert d["options"]["precision"] == "float32"
+    code, d = _run(tmp_path, *args)
+    failed = {r["check"] for r in d["results"]
+              if r["implementation"] == "float32" and r["status"] == "fail"}
+    assert code == 1 and {"parity.cotan_laplacian", "identity.laplacian_symmetry"} <= failed
+    # an explicit parity tolerance
+    code, d = _run(tmp_path, *args, "--precision", "float32", "--parity-tol", "1e-12")
+    assert code == 1 and all(r["status"] == "fail" for r in d["results"]
+                             if r["check"].startswith("parity.") and r["status"] != "skipped")
