@@ -182,3 +182,59 @@ def test_a_float32_implementation_passes_its_profile_and_fails_float64(adapter_m
     code, d = _run(tmp_path, *args, "--precision", "float32", "--parity-tol", "1e-12")
     assert code == 1 and all(r["status"] == "fail" for r in d["results"]
                              if r["check"].startswith("parity.") and r["status"] != "skipped")
+
+
+# Skips a file implementation cannot avoid: the intrinsic flat torus (no positions) and the
+# indices of a field the suite makes up at run time (face_field_indices needs the field).
+UNAVOIDABLE = ("takes vertex positions only", "face_field_indices")
+
+
+def test_golden_export_round_trips_with_no_failure_and_no_unexpected_skip(tmp_path):
+    from verification import golden
+
+    out = tmp_path / "golden"
+    assert golden.main([str(out), "--family", "icosphere-2", "--family", "annulus-4",
+                        "--studies", "--quick"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    names = [m["name"] for m in manifest["meshes"]]
+    assert "torus-1-0.4-24x12" in names and "icosphere-5" in names
+    assert not any("errors" in m for m in manifest["meshes"]), [
+        m["errors"] for m in manifest["meshes"] if "errors" in m]
+    code, d = _run(tmp_path, "--impl", str(out), "--family", "icosphere-2", "--family",
+                   "annulus-4", "--quick", "--unit-timeout", "0")
+    rs = [r for r in d["results"] if r["implementation"] == "file:refimpl-golden"]
+    failed = [(r["key"], r["mesh"], r["message"]) for r in rs if r["status"] == "fail"]
+    assert code == 0 and not failed, failed
+    unexpected = [(r["key"], r["mesh"], r["message"]) for r in rs if r["status"] == "skipped"
+                  and r["details"]["skip_reason"] == "not_provided"
+                  and not any(u in r["message"] for u in UNAVOIDABLE)]
+    assert not unexpected, unexpected
+    ran = {r["check"] for r in rs if r["status"] == "pass"}
+    assert {"face.torus_harmonic_rate", "parity.dec", "vertex.poincare_hopf", "vertex.designed_singularities",
+            "convergence.sphere_spectrum"} <= ran
+    assert d["results"] and {r["details"].get("skip_reason") for r in d["results"]
+                             if r["status"] == "skipped"} <= {
+        "not_provided", "no_intrinsic_entry_point", "no_reference", "not_applicable"}
+
+
+def test_geometry_only_export_is_small_checksummed_and_one_archive(tmp_path):
+    import hashlib
+    import tarfile
+
+    from verification import golden
+
+    out = tmp_path / "geo"
+    assert golden.main([str(out), "--geometry-only", "--family", "icosphere-1",
+                        "--family", "torus-24x8"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert [m["operators"] for m in manifest["meshes"]] == [{}, {}]
+    for line in (out / "SHA256SUMS").read_text().splitlines():
+        h, rel = line.split("  ")
+        assert hashlib.sha256((out / rel).read_bytes()).hexdigest() == h
+    with tarfile.open(out / "geometry.tar.gz") as tar:
+        assert {"manifest.json", "SHA256SUMS", "icosphere-1/faces.mtx",
+                "torus-24x8/vertices.mtx"} <= set(tar.getnames())
+    # every sweep and study mesh, each once
+    cases = golden.geometry_cases()
+    want = {c.name for q in (True, False) for c in golden.study_cases(q)}
+    assert want <= {c.name for c in cases} and len(cases) == len({c.name for c in cases})

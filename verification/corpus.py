@@ -139,6 +139,12 @@ def icosphere_family(level: int) -> Family:
     return Family(f"icosphere-{level}", "icosphere", {"level": level}, _SPHERE, "unit sphere")
 
 
+def torus_family(R: float, r: float, n_major: int, n_minor: int) -> Family:
+    """The torus of revolution ``refimpl.families.torus(R, r, n_major, n_minor)``."""
+    return Family(f"torus-{R:g}-{r:g}-{n_major}x{n_minor}", "torus",
+                  {"R": R, "r": r, "n_major": n_major, "n_minor": n_minor}, _TORUS)
+
+
 def family_by_name(name: str) -> Family:
     """Resolve a family spec: a catalog name (see ``--list``) or ``icosphere-<level>``."""
     for fam in FULL_FAMILIES + QUICK_FAMILIES:

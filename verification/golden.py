@@ -31,7 +31,7 @@ import scipy.sparse as sp
 
 from . import __version__
 from .adapters.file_adapter import ALL_FILE_OPERATORS, FORMAT, file_name, sha256_file
-from .corpus import default_cases, family_case, family_by_name, file_case, icosphere_family
+from .corpus import default_cases, family_by_name, family_case, file_case
 
 CONVENTION_NOTE = ("canonical conventions of verification/adapters/base.py and "
                    "verification/adapters/dec.py: PSD Laplacians, masses in area units, "
@@ -57,15 +57,15 @@ def _entry(root: Path, rel: str, A, sums: list[str]) -> dict:
     return {"file": rel, "sha256": h}
 
 
-def export(directory: Path, cases, *, impl=None, log=None) -> dict:
-    """Write the golden tree for ``cases`` (MeshCase list) and return the manifest."""
+def export(directory: Path, cases, *, impl=None, log=None, operators=None,
+           geometry_only: bool = False) -> dict:
+    """Write the golden tree for ``cases`` (MeshCase list) and return the manifest.
+
+    ``operators`` maps a case name to the operators to write for it (default: every operator
+    the implementation provides); ``geometry_only`` writes the meshes and no operator."""
     from .adapters import create
     from .adapters.base import INTEGER_OPERATORS
-
-    try:
-        from .adapters.dec import DEC_OPERATORS, evaluate_dec, supports_dec
-    except ImportError:  # pragma: no cover
-        DEC_OPERATORS, evaluate_dec, supports_dec = (), None, None
+    from .adapters.dec import DEC_OPERATORS, evaluate_dec, supports_dec
 
     impl = impl or create("refimpl")
     root = Path(directory)
@@ -82,7 +82,10 @@ def export(directory: Path, cases, *, impl=None, log=None) -> dict:
                  "vertices": _entry(root, f"{d}/vertices.mtx", V, sums),
                  "faces": {**_entry(root, f"{d}/faces.mtx", F, sums), "index_base": 0},
                  "operators": {}, "errors": {}}
-        for op in ALL_FILE_OPERATORS:
+        wanted = () if geometry_only else ALL_FILE_OPERATORS
+        if operators is not None and case.name in operators:
+            wanted = [op for op in wanted if op in operators[case.name]]
+        for op in wanted:
             is_dec = op in DEC_OPERATORS
             if not (supports_dec(impl, op) if is_dec else impl.supports(op)):
                 continue
@@ -110,16 +113,49 @@ def export(directory: Path, cases, *, impl=None, log=None) -> dict:
     return manifest
 
 
-def study_cases(quick: bool):
-    """The icosphere levels the registered refinement studies use."""
-    from .checks import ALL_CHECKS
+def study_cases(quick: bool, with_operators: bool = False):
+    """The (V, F) meshes the registered refinement studies evaluate operators on
+    (:meth:`Check.study_families`: icosphere levels, the torus(1, 0.4) sequence), each once;
+    with ``with_operators`` also {case name: operators the studies use on it}."""
+    from .checks import DEFAULT_CHECKS
 
-    levels = set()
-    for c in ALL_CHECKS:
-        # only studies on icosphere levels (others refine tori etc. with their own meshes)
-        if c.scope == "study" and c.mesh_label(quick).startswith("icosphere-"):
-            levels.update(lv for lv in c.levels(quick) if isinstance(lv, int))
-    return [family_case(icosphere_family(lv)) for lv in sorted(levels)]
+    fams: dict[str, object] = {}
+    ops: dict[str, set[str]] = {}
+    for c in DEFAULT_CHECKS:
+        if c.scope != "study":
+            continue
+        used = set().union(*(c.uses(p) for p in c.variants()))
+        for fam in c.study_families(quick):
+            fams.setdefault(fam.name, fam)
+            ops.setdefault(fam.name, set()).update(used)
+    order = sorted(fams, key=lambda n: (not n.startswith("icosphere-"), len(n), n))
+    cases = [family_case(fams[n]) for n in order]
+    return (cases, ops) if with_operators else cases
+
+
+def geometry_cases():
+    """Every mesh of the quick and the full sweep and of their studies, each once."""
+    cases, seen = [], set()
+    for quick in (True, False):
+        for c in default_cases(quick) + study_cases(quick):
+            if c.name not in seen:
+                seen.add(c.name)
+                cases.append(c)
+    return cases
+
+
+def write_archive(directory: Path, manifest: dict) -> Path:
+    """``DIR/geometry.tar.gz``: the manifest, SHA256SUMS and every file of the manifest."""
+    import tarfile
+
+    root = Path(directory)
+    out = root / "geometry.tar.gz"
+    files = ["manifest.json", "SHA256SUMS"] + [
+        m[k]["file"] for m in manifest["meshes"] for k in ("vertices", "faces")]
+    with tarfile.open(out, "w:gz") as tar:
+        for rel in files:
+            tar.add(root / rel, arcname=rel)
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -131,18 +167,32 @@ def main(argv: list[str]) -> int:
     p.add_argument("--mesh", action="append", default=[], metavar="PATH")
     p.add_argument("--family", action="append", default=[], metavar="NAME")
     p.add_argument("--studies", action="store_true",
-                   help="also the icosphere levels of the refinement studies")
+                   help="also the meshes of the refinement studies (icosphere levels, the "
+                        "torus(1, 0.4) sequence), with the operators the studies use")
+    p.add_argument("--geometry-only", action="store_true",
+                   help="only the meshes (vertices.mtx, faces.mtx), no operators: every mesh "
+                        "of the quick and full sweeps and of their studies (unless --mesh/"
+                        "--family), checksummed, also packed as DIR/geometry.tar.gz — the "
+                        "input a non-Python library computes its operators on")
     args = p.parse_args(argv)
     try:
+        ops = None
         if args.mesh or args.family:
             cases = [file_case(m) for m in args.mesh]
             cases += [family_case(family_by_name(n)) for n in args.family]
+        elif args.geometry_only:
+            cases = geometry_cases()
         else:
             cases = default_cases(args.quick)
         if args.studies:
             names = {c.name for c in cases}
-            cases += [c for c in study_cases(args.quick) if c.name not in names]
-        manifest = export(Path(args.directory), cases, log=sys.stderr)
+            more, ops = study_cases(args.quick, with_operators=True)
+            cases += [c for c in more if c.name not in names]
+            ops = {k: v for k, v in ops.items() if k not in names}
+        manifest = export(Path(args.directory), cases, log=sys.stderr, operators=ops,
+                          geometry_only=args.geometry_only)
+        if args.geometry_only:
+            print(f"archive: {write_archive(Path(args.directory), manifest)}")
     except Exception as exc:  # noqa: BLE001
         print(f"refimpl-verify export-golden: error: {exc}", file=sys.stderr)
         return 2

@@ -96,11 +96,43 @@ def _mesh_unit(ctx: Context, case: MeshCase, impl: Implementation, checks: list[
                 on_check(k, check, params, out)
             r = _run_mesh_check(ctx, check, case, impl, params)
             if r is not None:
-                out.append(r)
+                out.extend(_classify([r]))
     finally:
         ctx.begin_case(None)
         case.unload()
-    return out
+    return _classify(out)
+
+
+#: Machine-readable skip reasons (``details["skip_reason"]`` of every skipped result).
+SKIP_REASONS = {
+    "not_provided": "the implementation does not provide an operator the check needs (for "
+                    "this mesh)",
+    "no_intrinsic_entry_point": "the study needs an intrinsic (edge-length) entry point "
+                                "(capability 'intrinsic')",
+    "no_reference": "a parity check without a reference implementation (or with the reference "
+                    "itself)",
+    "not_applicable": "the check does not apply to this mesh (topology, geometry, size)",
+}
+
+
+def skip_reason(message: str) -> str:
+    """The :data:`SKIP_REASONS` code of a skip message."""
+    m = (message or "").lower()
+    if "takes vertex positions only" in m:
+        return "no_intrinsic_entry_point"
+    if ("not provided" in m or "does not provide" in m or "gives no" in m or " lacks " in m
+            or "has no mesh" in m or "not installed" in m or "not importable" in m):
+        return "not_provided"
+    if "reference" in m:
+        return "no_reference"
+    return "not_applicable"
+
+
+def _classify(rs: list[Result]) -> list[Result]:
+    for r in rs:
+        if r.status == SKIPPED:
+            r.details.setdefault("skip_reason", skip_reason(r.message))
+    return rs
 
 
 def _pairs(checks: list[Check]) -> list[tuple[Check, dict]]:
@@ -122,7 +154,8 @@ def _study_unit(ctx: Context, check: Check, impl: Implementation, params: dict) 
     label = check.mesh_label(ctx.quick)
     missing = [op for op in check.required(params) if not impl.supports(op)]
     if missing:
-        return [check.skip(label, impl.name, params, impl.reason_unsupported(missing[0]))]
+        return _classify([check.skip(label, impl.name, params,
+                                     impl.reason_unsupported(missing[0]))])
     t0 = time.perf_counter()
     try:
         rs = list(check.run_study(ctx, impl, params, progress=None))
@@ -133,7 +166,7 @@ def _study_unit(ctx: Context, check: Check, impl: Implementation, params: dict) 
     dt = time.perf_counter() - t0
     for r in rs:
         r.seconds = dt
-    return _not_provided(rs)
+    return _classify(_not_provided(rs))
 
 
 @dataclass(frozen=True)

@@ -279,7 +279,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
         if np.iscomplexobj(A):
             raise FileAdapterError(f"{where}: complex values for a real operator")
         A = A.astype(np.float64)
-        bad = np.flatnonzero(~np.isfinite(A))
+        bad = np.flatnonzero(~np.isfinite(A) & ~(np.isnan(A) & registry.lookup(op).allow_nan))
         if bad.size:
             raise FileAdapterError(f"{where}: non-finite value {A[bad[0]]} at index {bad[0]}")
         return A
@@ -289,7 +289,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
     if A.shape != shape:
         raise FileAdapterError(f"{where}: shape {A.shape}, expected {shape} "
                                f"(nV={topo.nV}, nF={topo.nF}, nE={topo.nE})")
-    if op in _COMPLEX:
+    if registry.lookup(op).dtype == "complex128":
         if not (np.issubdtype(A.dtype, np.complexfloating) or np.issubdtype(A.dtype, np.floating)):
             raise FileAdapterError(f"{where}: dtype {A.dtype}, expected complex")
         A = A.astype(np.complex128)
@@ -486,6 +486,10 @@ class FileAdapter(Implementation):
 
     def vertex_operator(self, V, F, name, n):
         op = name if n is None else f"vertex_{name}[n={n}]"
+        return self._get(op, V, F)
+
+    def face_connection_operator(self, V, F, name, n):
+        op = registry.name(f"face_{name}", **({} if n is None else {"n": n}))
         return self._get(op, V, F)
 
     # DEC operators (verification.adapters.dec) ----------------------------------------------

@@ -74,6 +74,7 @@ class Operator:
     pattern: str = ""
     conventions: tuple[str, ...] = ()
     evaluable: bool = True  # False: needs more input than (V, F) (face_field_indices)
+    allow_nan: bool = False  # NaN is a canonical value (e.g. "undefined at the boundary")
     aliases: tuple[str, ...] = field(default=())
 
     @property
@@ -221,7 +222,7 @@ _add("face_vertex_holonomy", "face_connection", ("nV",), "vector", "float64", "r
      "Rotation of the implementation's discrete Levi-Civita transport once around the "
      "counter-clockwise face loop of each interior vertex (any branch; compared modulo 2π), "
      "NaN at boundary vertices.", method="face_connection_operator",
-     args=("vertex_holonomy", None), coerce=True)
+     args=("vertex_holonomy", None), coerce=True, allow_nan=True)
 for _n in FACE_CONNECTION_SYMMETRIES:
     _add("face_nfield_energy", "face_connection", ("nF", "nF"), "sparse", "complex128",
          "dimensionless", "Hermitian positive semi-definite",

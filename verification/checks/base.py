@@ -171,6 +171,18 @@ class Check:
             getattr(self, "OPS", ()))
         return frozenset(o for o in ops if o in REGISTRY)
 
+    def study_families(self, quick: bool) -> list:
+        """The (V, F) meshes a study evaluates operators on, as corpus ``Family`` records
+        (default: the icosphere levels of a study labelled ``icosphere-…``); the golden
+        export writes them so that a file implementation can be run on the studies."""
+        if self.scope != "study" or not hasattr(self, "levels"):
+            return []
+        if not self.mesh_label(quick).startswith("icosphere-"):
+            return []
+        from ..corpus import icosphere_family
+
+        return [icosphere_family(lv) for lv in self.levels(quick) if isinstance(lv, int)]
+
     def run(self, ctx: Context, case: MeshCase, impl: Implementation, params: dict) -> Result:
         raise NotImplementedError(f"{type(self).__name__} is a study; use run_study")
 

@@ -351,6 +351,11 @@ class TorusHarmonicRate(_Study):
     sizes = (12, 24, 48, 96)
     family = "torus(1,0.4)"
 
+    def study_families(self, quick):
+        from ..corpus import torus_family
+
+        return [torus_family(1.0, 0.4, 2 * s, s) for s in self.sizes]
+
     def run_study(self, ctx, impl, params, progress=None):
         from refimpl.families import torus
 
