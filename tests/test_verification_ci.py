@@ -238,3 +238,18 @@ def test_geometry_only_export_is_small_checksummed_and_one_archive(tmp_path):
     cases = golden.geometry_cases()
     want = {c.name for q in (True, False) for c in golden.study_cases(q)}
     assert want <= {c.name for c in cases} and len(cases) == len({c.name for c in cases})
+
+
+def test_protocol_page_is_generated_from_the_registry():
+    import subprocess
+    from pathlib import Path
+
+    from verification.adapters import registry
+
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run([sys.executable, str(root / "tools" / "protocol_page.py"), "--check"],
+                          capture_output=True, text=True, cwd=root)
+    assert proc.returncode == 0, proc.stderr
+    page = (root / "docs" / "protocol.md").read_text(encoding="utf-8")
+    for name in registry.REGISTRY:
+        assert f"| `{name}` |" in page

@@ -121,7 +121,9 @@ _MASS_DOC = {
              "the other two",
 }
 for _k in MASS_KINDS:
-    _add("mass_matrix", "scalar", ("nV", "nV"), "sparse", "float64", "area", "positive",
+    _add("mass_matrix", "scalar", ("nV", "nV"), "sparse", "float64", "area",
+         "signed (negative entries possible on obtuse triangles)" if _k == "voronoi"
+         else "positive",
          f"Vertex mass, kind ``{_k}``: {_MASS_DOC[_k]}. ``1ᵀ M 1`` = total area.",
          args=(_k,), params=(("kind", _k),),
          pattern="vertex-adjacency" if _k == "galerkin" else "diagonal",
@@ -167,7 +169,7 @@ _add("dec_d1", "dec", ("nF", "nE"), "sparse", "float64", "dimensionless",
      "counter-clockwise",
      "``(d1 c)_t`` = circulation of c around t counter-clockwise: +1 where t walks e from i "
      "to j, −1 where it walks j → i.", pattern="face-edges-d1")
-_add("dec_star0", "dec", ("nV", "nV"), "sparse", "float64", "area", "positive",
+_add("dec_star0", "dec", ("nV", "nV"), "sparse", "float64", "area", "signed",
      "Hodge star on 0-forms, kind ``circumcentric``: signed Voronoi dual areas (the same "
      "matrix as ``mass_matrix[voronoi]``).", args=("circumcentric",),
      params=(("kind", "circumcentric"),), pattern="diagonal")
@@ -175,7 +177,8 @@ _add("dec_star0", "dec", ("nV", "nV"), "sparse", "float64", "area", "positive",
      "Hodge star on 0-forms, kind ``barycentric``: a third of the one-ring area (the same "
      "matrix as ``mass_matrix[barycentric]``).", args=("barycentric",),
      params=(("kind", "barycentric"),), pattern="diagonal")
-_add("dec_star1", "dec", ("nE", "nE"), "sparse", "float64", "dimensionless", "—",
+_add("dec_star1", "dec", ("nE", "nE"), "sparse", "float64", "dimensionless",
+     "signed (negative across non-Delaunay edges)",
      "Hodge star on 1-forms, kind ``circumcentric``: ``|e*|/|e| = (cot α + cot β)/2``.",
      args=("circumcentric",), params=(("kind", "circumcentric"),), pattern="diagonal")
 _add("dec_star1", "dec", ("nE", "nE"), "sparse", "float64", "dimensionless", "positive",
