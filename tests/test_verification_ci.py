@@ -72,6 +72,20 @@ def adapter_module(tmp_path, monkeypatch):
                 return self._r.angle_defect(V, F).astype(np.float32)
 
 
+        class HalfLaplacian(RefimplAdapter):
+            """refimpl with the cotan Laplacian's factor 1/2 missing (a symmetric,
+            constant-preserving defect: L·1 = 0 and L = Lᵀ still hold)."""
+            name = "half-laplacian"
+            version = "0.0.1-test"
+
+            def __init__(self):
+                super().__init__()
+                self.provides = frozenset({"cotan_laplacian", "angle_defect"})
+
+            def cotan_laplacian(self, V, F):
+                return 2.0 * super().cotan_laplacian(V, F)
+
+
         class AnglesOnly(Implementation):
             """Correct angle defects (refimpl's), nothing else."""
             name = "angles-only"
@@ -253,3 +267,44 @@ def test_protocol_page_is_generated_from_the_registry():
     page = (root / "docs" / "protocol.md").read_text(encoding="utf-8")
     for name in registry.REGISTRY:
         assert f"| `{name}` |" in page
+
+
+def test_report_groups_failures_by_operator_and_junit_validates(adapter_module, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    rep, junit = tmp_path / "rep", tmp_path / "junit.xml"
+    code, d = _run(tmp_path, "--impl", "ciadapters:HalfLaplacian", "--family", "icosphere-2",
+                   "--family", "annulus-4", "--check", "identity.*", "--check", "parity.*",
+                   "--report", str(rep), "--junit", str(junit), "--unit-timeout", "0")
+    assert code == 1
+    assert d["implementations"]["half-laplacian"]["version"] == "0.0.1-test"
+    md = (rep / "report.md").read_text()
+    assert "## Failures by operator" in md and "### `cotan_laplacian` — half-laplacian" in md
+    section = md.split("### `cotan_laplacian` — half-laplacian")[1].split("###")[0]
+    # the parity failure names its worst entry as mesh elements and gives units
+    assert "**fails** `parity.cotan_laplacian`" in section and "worst at vertex " in section
+    assert "relative difference" in section
+    # ... and the checks that still pass on the same operator narrow the bug down
+    assert "passes on the same operator:" in section
+    assert "`identity.laplacian_constant_kernel`" in section.split("passes on the same")[1]
+    # the all-results table lives in a linked file
+    assert "(results.md)" in md and "| status | check |" not in md
+    assert "| status | check |" in (rep / "results.md").read_text()
+    root = ET.parse(junit).getroot()
+    assert root.tag == "testsuites"
+    n = 0
+    for suite in root:
+        assert suite.tag == "testsuite"
+        assert {"name", "tests", "failures", "errors", "skipped", "time"} <= suite.attrib.keys()
+        cases = suite.findall("testcase")
+        assert int(suite.get("tests")) == len(cases)
+        assert int(suite.get("failures")) == sum(c.find("failure") is not None for c in cases)
+        assert int(suite.get("skipped")) == sum(c.find("skipped") is not None for c in cases)
+        for c in cases:
+            assert {"name", "classname", "time"} <= c.attrib.keys()
+            float(c.get("time"))
+            f = c.find("failure")
+            assert f is None or f.get("message")
+        n += len(cases)
+    assert int(root.get("tests")) == n == len(d["results"])
+    assert int(root.get("failures")) == sum(r["status"] == "fail" for r in d["results"])

@@ -79,11 +79,13 @@ def test_export_checksums_and_layout(golden):
                               for m in manifest["meshes"])
     for digest, rel in listed:
         assert hashlib.sha256((golden / rel).read_bytes()).hexdigest() == digest
-    # --studies adds only icosphere levels (the torus study's levels are resolutions)
+    # --studies adds the meshes the studies evaluate operators on: icosphere levels and the
+    # torus(1, 0.4) sequence of face.torus_harmonic_rate (issue 14 §4)
     from verification.golden import study_cases
 
     studies = [c.name for c in study_cases(True)]
-    assert studies and all(n.startswith("icosphere-") for n in studies)
+    assert {"icosphere-2", "icosphere-5", "torus-1-0.4-24x12", "torus-1-0.4-192x96"} <= set(
+        studies)
     # V round-trips exactly (17 significant digits)
     case = family_case(family_by_name("flat-disk-4"))
     case.load()
@@ -316,11 +318,11 @@ def test_report_fits_residuals_plots_and_side_by_side(tmp_path):
     ev = "\n".join(convergence_evidence(payload))
     assert "| `convergence.x` | a | icosphere-1..4 | 4 | 2 |" in ev
     plots, note = write_plots(payload, tmp_path)
-    assert note is None and {p.name for p in plots} == {"study_convergence.x_a.png",
-                                                       "study_convergence.x_b.png"}
+    # one plot per study, the implementations overlaid (issue 14 §5)
+    assert note is None and {p.name for p in plots} == {"study_convergence.x.png"}
     assert all(p.stat().st_size > 1000 for p in plots)
     md = write_markdown(payload, tmp_path, plots).read_text()
-    assert "## Side by side" in md and "![study_convergence.x_a]" in md
+    assert "## Side by side" in md and "![study_convergence.x]" in md
 
 
 def test_toml_manifest_one_based_faces_and_integer_values(tmp_path):

@@ -46,7 +46,7 @@ from .adapters.spec import factory_for
 from .adapters import registry
 from .errors import UnknownOperatorName, VerificationError
 from .profile import DEFAULT_PARITY_TOL, EPS, PRECISIONS
-from .report import build_payload, write_json, write_markdown, write_plots
+from .report import build_payload, write_json, write_junit, write_markdown, write_plots
 from .runner import SchedulerUnavailable, coverage, run_suite, summarize
 
 DEFAULT_IMPLS = ("refimpl", "libigl")
@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only checks whose id matches this shell pattern (repeatable), "
                         "e.g. 'parity.*'")
     p.add_argument("--json", metavar="FILE", help=f"write results as JSON ({SCHEMA})")
+    p.add_argument("--junit", metavar="FILE",
+                   help="write results as JUnit XML (one testsuite per implementation, one "
+                        "testcase per result) for CI systems")
     p.add_argument("--report", metavar="DIR",
                    help="write DIR/report.md and PNG convergence plots (if matplotlib)")
     p.add_argument("--quick", action="store_true",
@@ -282,9 +285,12 @@ def main(argv: list[str] | None = None) -> int:
         options["unavailable_families"] = [f.name for f in available_families(args.quick)[1]]
     payload = build_payload(results, refimpl_version=reference.version if reference else
                             "unavailable", options=options,
-                            argv=["refimpl-verify", *(sys.argv[1:] if argv is None else argv)])
+                            argv=["refimpl-verify", *(sys.argv[1:] if argv is None else argv)],
+                            impls=impls)
     if args.json:
         write_json(payload, args.json)
+    if args.junit:
+        write_junit(payload, args.junit)
     if args.report:
         plots, note = write_plots(payload, args.report)
         md = write_markdown(payload, args.report, plots, note)

@@ -8,7 +8,12 @@ JSON schema ``refimpl-verification/1``::
      "summary": {impl: {"pass", "fail", "skipped"}}, "passed": bool,
      "results": [{"check", "key", "title", "mesh", "implementation", "status", "equation",
                   "measured", "expected", "tolerance", "comparison", "message", "seconds",
-                  "params", "details"}, ...]}
+                  "params", "details"}, ...],
+     "implementations": {name: {"version", "description", "provides", "capabilities"}}}
+
+``details`` may hold ``units`` (what ``measured`` is in), ``worst`` (``{"index", "elements",
+"value", "reference"}``: the entry that decides the verdict and its mesh elements) and, for a
+skipped result, ``skip_reason`` (see :data:`verification.runner.SKIP_REASONS`).
 """
 
 from __future__ import annotations
@@ -44,8 +49,22 @@ def environment() -> dict:
     }
 
 
+def implementations(impls) -> dict:
+    """``{name: {"version", "description", "provides", "capabilities"}}`` of the adapters."""
+    out = {}
+    for im in impls:
+        try:
+            v = str(im.version)
+        except Exception as exc:  # noqa: BLE001  (a version probe must not fail the run)
+            v = f"unknown ({type(exc).__name__})"
+        out[im.name] = {"version": v, "description": getattr(im, "description", ""),
+                        "provides": sorted(getattr(im, "provides", ())),
+                        "capabilities": sorted(getattr(im, "capabilities", ()))}
+    return out
+
+
 def build_payload(results: list[Result], *, refimpl_version: str, options: dict,
-                  argv: list[str] | None = None) -> dict:
+                  argv: list[str] | None = None, impls=()) -> dict:
     summary = summarize(results)
     return {
         "schema": SCHEMA,
@@ -58,6 +77,7 @@ def build_payload(results: list[Result], *, refimpl_version: str, options: dict,
         "summary": summary,
         "passed": all(r.status != FAIL for r in results),
         "results": [r.to_json() for r in results],
+        "implementations": implementations(impls),
     }
 
 
@@ -132,9 +152,10 @@ def fit_with_residual(h, err) -> dict:
 def _study_groups(payload: dict):
     groups: dict[tuple, list[dict]] = {}
     for r in payload["results"]:
-        if study_series(r) is None:
+        # the sphere spectrum has its own per-kind plots (convergence_sphere_*)
+        if study_series(r) is None or r["check"] == "convergence.sphere_spectrum":
             continue
-        params = {k: v for k, v in r["params"].items() if k != "l"}
+        params = {k: v for k, v in r["params"].items() if k not in ("l", "cluster")}
         key = (r["check"], r["implementation"], tuple(sorted(params.items())))
         groups.setdefault(key, []).append(r)
     return groups
@@ -173,35 +194,53 @@ def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | No
         return files, "matplotlib is not installed: convergence plots skipped"
     import numpy as np
 
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    overlay: dict = {}
     for (check, impl, params), rs in sorted(groups.items()):
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        overlay.setdefault((check, params), []).append((impl, rs))
+    markers = "os^vD<>"
+    for (check, params), per_impl in sorted(overlay.items()):
+        fig, ax = plt.subplots(figsize=(6.0, 4.4))
         ref_drawn = False
-        for r in rs:
-            h, e = study_series(r)
-            fit = fit_with_residual(h, e)
-            lab = ",".join(f"{k}={v}" for k, v in r["params"].items() if k not in dict(params))
-            (line,) = ax.loglog(h, e, "o")
-            if fit["rate"] is not None:
-                ax.loglog(h, np.exp(fit["intercept"]) * h ** fit["rate"], "--",
-                          color=line.get_color(),
-                          label=f"{lab or 'fit'}: slope {fit['rate']:.2f}, "
-                                f"res {fit['rms_log_residual']:.1e} ({r['status']})")
-            slope = _reference_slope(r)
-            if slope is not None and not ref_drawn:
-                i = int(np.argmin(h))
-                ax.loglog(h, e[i] * (h / h[i]) ** slope, ":", color="k",
-                          label=f"reference slope {slope:g}")
-                ref_drawn = True
+        hs_all = []
+        for k, (impl, rs) in enumerate(per_impl):
+            for r in rs:
+                h, e = study_series(r)
+                hs_all.extend(h.tolist())
+                fit = fit_with_residual(h, e)
+                lab = ",".join(f"{a}={v}" for a, v in r["params"].items()
+                               if a not in dict(params))
+                name = f"{impl}{' ' + lab if lab else ''}"
+                (line,) = ax.loglog(h, e, markers[k % len(markers)], fillstyle="none"
+                                    if k else "full", label=None)
+                if fit["rate"] is not None:
+                    ax.loglog(h, np.exp(fit["intercept"]) * h ** fit["rate"], "--",
+                              color=line.get_color(),
+                              label=f"{name}: slope {fit['rate']:.2f}, "
+                                    f"res {fit['rms_log_residual']:.1e} ({r['status']})")
+                slope = _reference_slope(r)
+                if slope is not None and not ref_drawn:
+                    i = int(np.argmin(h))
+                    ax.loglog(h, e[i] * (h / h[i]) ** slope, ":", color="k",
+                              label=f"reference slope {slope:g}")
+                    ref_drawn = True
+        # Tick labels at the levels' h only (log-axis minor labels overlap on a narrow range)
+        ticks = sorted(set(float(f"{x:.2g}") for x in hs_all if x > 0))
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks(ticks, [f"{x:.2g}" for x in ticks], rotation=30, fontsize=7)
         ax.set_xlabel("mean edge length h")
         ax.set_ylabel("error")
         ps = ",".join(f"{k}={v}" for k, v in params)
-        ax.set_title(f"{check} {ps}\n{impl}", fontsize=9)
+        ax.set_title(f"{check} {ps}\n{', '.join(i for i, _ in per_impl)}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6)
         fig.tight_layout()
-        path = outdir / f"study_{_safe(check)}_{_safe(impl)}{'_' + _safe(ps) if ps else ''}.png"
+        path = outdir / f"study_{_safe(check)}{'_' + _safe(ps) if ps else ''}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
         files.append(path)
@@ -301,6 +340,150 @@ def convergence_evidence(payload: dict) -> list[str]:
             "expected ± tol | status |", "|---|---|---|---:|---:|---:|---|---|", *rows]
 
 
+def _operators_of(r: dict) -> list[str]:
+    """Registered operators the result's check exercises (empty for suite-level results)."""
+    from .checks import ALL_CHECKS
+
+    by_id = {c.id: c for c in ALL_CHECKS}
+    c = by_id.get(r["check"])
+    if c is None:
+        return [r["params"]["what"]] if r["check"] == "coverage" and r["params"].get(
+            "what") not in (None, "any", "floor") else []
+    try:
+        return sorted(c.uses(r["params"]))
+    except (KeyError, TypeError, ValueError):
+        return []
+
+
+def _measured_text(r: dict) -> str:
+    """"measured X, required ≤ T (units)" and the like, from the comparison."""
+    unit = (r.get("details") or {}).get("units", "")
+    m, e, t, c = _fmt(r["measured"]), _fmt(r["expected"]), _fmt(r["tolerance"]), r["comparison"]
+    req = {"le": f"required ≤ {t}", "ge": f"required ≥ {t}", "abs": f"expected {e} ± {t}",
+           "equal": f"expected {e}"}.get(c, f"expected {e}")
+    return f"measured {m}, {req}" + (f" ({unit})" if unit else "")
+
+
+def _worst_text(r: dict) -> str:
+    w = (r.get("details") or {}).get("worst")
+    if not w:
+        return ""
+    return (f"worst at {' × '.join(w['elements'])}: {w['value']:.17g} vs expected "
+            f"{w['reference']:.17g}")
+
+
+def failures_by_operator(payload: dict) -> list[str]:
+    """Markdown: failures grouped by operator and implementation, each with its worst element
+    and measured vs required value (with units), then the checks that *passed* on the same
+    operator and implementation (which narrows the bug down)."""
+    fails = [r for r in payload["results"] if r["status"] == FAIL]
+    if not fails:
+        return []
+    passed: dict[tuple[str, str], set[str]] = {}
+    for r in payload["results"]:
+        if r["status"] == PASS:
+            for op in _operators_of(r):
+                passed.setdefault((r["implementation"], op), set()).add(r["key"])
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in fails:
+        for op in _operators_of(r) or ["(suite: loading, adapters, coverage)"]:
+            groups.setdefault((r["implementation"], op), []).append(r)
+    out = ["", "## Failures by operator", ""]
+    for (impl, op), rs in sorted(groups.items()):
+        by_key: dict[str, list[dict]] = {}
+        for r in rs:
+            by_key.setdefault(r["key"], []).append(r)
+        out += [f"### `{op}` — {impl}", ""]
+        for key, krs in by_key.items():
+            worst = max(krs, key=lambda r: (isinstance(r["measured"], (int, float)),
+                                            r["measured"] if isinstance(
+                                                r["measured"], (int, float)) else 0))
+            meshes = sorted({r["mesh"] for r in krs})
+            where = ", ".join(meshes[:4]) + (f" and {len(meshes) - 4} more" if len(meshes) > 4
+                                             else "")
+            line = f"- **fails** `{key}` on {len(meshes)} mesh(es) ({where}); worst on " \
+                   f"{worst['mesh']}: {_measured_text(worst)}"
+            wt = _worst_text(worst)
+            if wt:
+                line += f"; {wt}"
+            if worst["message"]:
+                line += f". {_cell(worst['message'])[:300]}"
+            out.append(line)
+        ok = sorted(passed.get((impl, op), set()) - set(by_key))
+        if ok:
+            out.append(f"- passes on the same operator: {', '.join(f'`{k}`' for k in ok)}")
+        out.append("")
+    return out
+
+
+def write_results_table(payload: dict, outdir: str | Path) -> Path:
+    """``results.md``: every result in one table (linked from report.md)."""
+    lines = [
+        "# All results", "",
+        "| status | check | mesh | implementation | measured | expected | tolerance | "
+        "equation | time (s) | note |",
+        "|---|---|---|---|---:|---:|---:|---|---:|---|",
+    ]
+    for r in payload["results"]:
+        cmp = {"le": "≤ ", "abs": "± ", "equal": "= "}.get(r["comparison"], "")
+        measured = _fmt(r["measured"])
+        if r["comparison"] == "abs" and isinstance(r["measured"], float):
+            # 3 digits cannot show a 1e-12 deviation from 2πχ; print the deviation itself
+            measured += f" (Δ {abs(r['measured'] - r['expected']):.2e})"
+        lines.append(
+            f"| {r['status']} | `{r['key']}` | {r['mesh']} | {r['implementation']} | "
+            f"{_cell(measured)} | {_cell(_fmt(r['expected']))} | "
+            f"{cmp}{_fmt(r['tolerance'])} | {_cell(r['equation'])} | {r['seconds']:.3f} | "
+            f"{_cell(r['message'])} |")
+    path = Path(outdir) / "results.md"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def write_junit(payload: dict, path: str | Path) -> Path:
+    """JUnit XML for CI systems: one ``<testsuite>`` per implementation, one ``<testcase>``
+    per result (classname = check id, name = key @ mesh), ``<failure>`` / ``<skipped>`` with
+    the measured value and the message."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.Element("testsuites", name="refimpl-verification")
+    totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0, "time": 0.0}
+    by_impl: dict[str, list[dict]] = {}
+    for r in payload["results"]:
+        by_impl.setdefault(r["implementation"], []).append(r)
+    versions = payload.get("implementations", {})
+    for impl, rs in by_impl.items():
+        n_f = sum(r["status"] == FAIL for r in rs)
+        n_s = sum(r["status"] == SKIPPED for r in rs)
+        t = sum(float(r["seconds"] or 0.0) for r in rs)
+        suite = ET.SubElement(root, "testsuite", name=impl, tests=str(len(rs)),
+                              failures=str(n_f), errors="0", skipped=str(n_s),
+                              time=f"{t:.3f}", timestamp=str(payload.get("created", "")))
+        props = ET.SubElement(suite, "properties")
+        ET.SubElement(props, "property", name="version",
+                      value=str(versions.get(impl, {}).get("version", "")))
+        for r in rs:
+            tc = ET.SubElement(suite, "testcase", classname=r["check"],
+                               name=f"{r['key']} @ {r['mesh']}",
+                               time=f"{float(r['seconds'] or 0.0):.3f}")
+            if r["status"] == FAIL:
+                f = ET.SubElement(tc, "failure", message=(r["message"] or _measured_text(r))[:500],
+                                  type=r["check"])
+                f.text = f"{_measured_text(r)}\n{_worst_text(r)}\n{r['equation']}"
+            elif r["status"] == SKIPPED:
+                ET.SubElement(tc, "skipped", message=(r["message"] or "")[:500])
+        totals["tests"] += len(rs)
+        totals["failures"] += n_f
+        totals["skipped"] += n_s
+        totals["time"] += t
+    for k, v in totals.items():
+        root.set(k, f"{v:.3f}" if k == "time" else str(v))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
 def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
                    plot_note: str | None = None) -> Path:
     outdir = Path(outdir)
@@ -321,36 +504,18 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
         "| implementation | pass | fail | skipped |",
         "|---|---:|---:|---:|",
     ]
+    versions = payload.get("implementations", {})
     for impl, s in payload["summary"].items():
-        lines.append(f"| {impl} | {s[PASS]} | {s[FAIL]} | {s[SKIPPED]} |")
+        v = versions.get(impl, {}).get("version")
+        lines.append(f"| {impl}{f' ({v})' if v else ''} | {s[PASS]} | {s[FAIL]} | "
+                     f"{s[SKIPPED]} |")
     lines += side_by_side(payload)
     lines += convergence_evidence(payload)
-    failures = [r for r in payload["results"] if r["status"] == FAIL]
-    if failures:
-        lines += ["", "## Failures", ""]
-        for r in failures:
-            lines.append(f"- `{r['key']}` on {r['mesh']} ({r['implementation']}): measured "
-                         f"{_fmt(r['measured'])}, expected {_fmt(r['expected'])} "
-                         f"± {_fmt(r['tolerance'])}. {_cell(r['message'])}")
-    lines += [
-        "",
-        "## Results",
-        "",
-        "| status | check | mesh | implementation | measured | expected | tolerance | "
-        "equation | time (s) | note |",
-        "|---|---|---|---|---:|---:|---:|---|---:|---|",
-    ]
-    for r in payload["results"]:
-        cmp = {"le": "≤ ", "abs": "± ", "equal": "= "}.get(r["comparison"], "")
-        measured = _fmt(r["measured"])
-        if r["comparison"] == "abs" and isinstance(r["measured"], float):
-            # 3 digits cannot show a 1e-12 deviation from 2πχ; print the deviation itself
-            measured += f" (Δ {abs(r['measured'] - r['expected']):.2e})"
-        lines.append(
-            f"| {r['status']} | `{r['key']}` | {r['mesh']} | {r['implementation']} | "
-            f"{_cell(measured)} | {_cell(_fmt(r['expected']))} | "
-            f"{cmp}{_fmt(r['tolerance'])} | {_cell(r['equation'])} | {r['seconds']:.3f} | "
-            f"{_cell(r['message'])} |")
+    lines += failures_by_operator(payload)
+    table = write_results_table(payload, outdir)
+    lines += ["", "## Results", "",
+              f"Every result (status, measured, expected, tolerance, equation, time): "
+              f"[{table.name}]({table.name}); machine-readable: the JSON (`--json`)."]
     groups = _convergence_groups(payload)
     if groups:
         lines += ["", "## Convergence: unit-sphere spectrum", "",

@@ -293,6 +293,18 @@ def shape(operator: str, nV: int, nF: int, nE: int) -> tuple[int, ...]:
     return lookup(operator).size(nV, nF, nE)
 
 
+_ELEMENT = {"nV": "vertex", "nE": "edge", "nF": "face"}
+
+
+def element(operator: str, axis: int, index: int) -> str:
+    """The mesh element behind entry ``index`` along ``axis`` of ``operator``, e.g.
+    ``"vertex 12"``, ``"edge 40"`` (canonical edge order), ``"face 7 (component 2)"``."""
+    sym = lookup(operator).shape[axis]
+    if sym == "3nF":
+        return f"face {index // 3} (component {index % 3})"
+    return f"{_ELEMENT[sym]} {index}"
+
+
 def n_edges(F: np.ndarray) -> int:
     F = np.asarray(F, dtype=np.int64)
     pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)

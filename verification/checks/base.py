@@ -149,6 +149,8 @@ class Check:
     scope: ClassVar[str] = "mesh"
     # Canonical operators the check needs; used by --list and for skip decisions.
     operators: ClassVar[tuple[str, ...]] = ()
+    # What ``measured`` is measured in (shown in the report next to the value).
+    units: ClassVar[str] = ""
 
     def variants(self) -> list[dict]:
         """Parameter sets the check runs with (e.g. one per mass kind); one result each."""
@@ -194,9 +196,11 @@ class Check:
     def make(self, mesh: str, impl: str, params: dict, *, measured, expected, tolerance,
              comparison: str, message: str = "", details: dict | None = None) -> Result:
         status = PASS if compare(measured, expected, tolerance, comparison) else FAIL
+        details = dict(details or {})
+        if self.units:
+            details.setdefault("units", self.units)
         return Result(self.id, self.title, mesh, impl, status, self.equation, measured,
-                      expected, tolerance, comparison, message, 0.0, dict(params),
-                      details or {})
+                      expected, tolerance, comparison, message, 0.0, dict(params), details)
 
     def skip(self, mesh: str, impl: str, params: dict, reason: str) -> Result:
         return Result(self.id, self.title, mesh, impl, SKIPPED, self.equation,

@@ -138,6 +138,7 @@ def _deviation(A: sp.csr_matrix, expected: np.ndarray, scale: np.ndarray):
 
 class _ClosedForm(Check):
     title = ""
+    units = "× the rounding-error bound 64 ε Σ s κ_t (≤ 1 passes)"
 
     def _result(self, case, impl, params, A, expected, scale):
         r, worst = _deviation(A, expected, scale)
@@ -147,6 +148,12 @@ class _ClosedForm(Check):
                          message=f"worst entry {worst}: {d[worst]:.17g} vs closed form "
                                  f"{expected[worst]:.17g}" if r > 1 else "",
                          details={"worst_index": worst, "n_entries": len(expected),
+                                  "worst": {"index": [worst, worst], "elements": [
+                                      registry.element(params["star"] if "star" in params
+                                                       else f"mass_matrix[{params['kind']}]",
+                                                       0, worst)],
+                                      "value": float(d[worst]),
+                                      "reference": float(expected[worst])},
                                   "unit": "max |Δ| / (64 ε Σ s κ_t), see module docstring"})
 
 

@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import connected_components
 from ..adapters.dec import canonical_edges, evaluate_dec, supports_dec
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, eps, max_abs, max_row_nnz, parity_tol
+from .parity import worst_entry
 from .convergence import fit_rate
 
 PARITY_TOL = 1e-12
@@ -270,6 +271,7 @@ class DecParity(_Edge):
 
     id = "parity.dec"
     title = "DEC operators equal the reference"
+    units = "relative difference (max of Frobenius and entrywise, to the reference's norm)"
     equation = "d0, d1, ⋆0, ⋆1, ⋆2 of impl = of refimpl (canonical edges and signs)"
 
     def variants(self):
@@ -299,7 +301,8 @@ class DecParity(_Edge):
         mx = max_abs(D) / max_abs(B) if max_abs(B) else math.inf
         return self.make(case.name, impl.name, params, measured=max(fro, mx), expected=0.0,
                          tolerance=parity_tol(), comparison="le",
-                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name})
+                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name,
+                                  **worst_entry(op, A, B)})
 
 
 class HodgeSpectrum(Check):

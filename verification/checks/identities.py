@@ -64,11 +64,15 @@ class LaplacianConstantKernel(Check):
     def run(self, ctx, case, impl, params) -> Result:
         L = ctx.op(impl, "cotan_laplacian")
         norm = float(abs(L).sum(axis=1).max())
-        resid = float(np.abs(L @ np.ones(L.shape[0])).max())
+        rows = np.abs(L @ np.ones(L.shape[0]))
+        resid = float(rows.max())
         k = max_row_nnz(L)
+        worst = int(np.argmax(rows))
         return self.make(case.name, impl.name, params, measured=resid / norm if norm else math.inf,
                          expected=0.0, tolerance=4 * k * eps(), comparison="le",
-                         details={"abs_residual": resid, "norm_inf": norm, "max_row_nnz": k})
+                         details={"abs_residual": resid, "norm_inf": norm, "max_row_nnz": k,
+                                  "worst": {"index": [worst], "elements": [f"vertex {worst}"],
+                                            "value": float(rows[worst]), "reference": 0.0}})
 
 
 class _Symmetry(Check):

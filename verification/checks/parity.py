@@ -18,7 +18,31 @@ from .base import Check, Context, Result, max_abs, parity_tol
 PARITY_TOL = 1e-12
 
 
+def worst_entry(operator: str, A, B) -> dict:
+    """``{"worst": {...}}``: the entry where ``A`` and ``B`` differ most, with the mesh
+    elements it belongs to (registry shapes) and both values; empty if they agree."""
+    from ..adapters.registry import element
+
+    if isinstance(A, np.ndarray):
+        d = np.abs(A - B)
+        if not d.size or not np.nanmax(d) > 0:
+            return {}
+        i = int(np.nanargmax(d))
+        return {"worst": {"index": [i], "elements": [element(operator, 0, i)],
+                          "value": float(A[i]), "reference": float(B[i])}}
+    D = (A - B).tocoo()
+    if not D.nnz or not np.abs(D.data).max() > 0:
+        return {}
+    k = int(np.argmax(np.abs(D.data)))
+    i, j = int(D.row[k]), int(D.col[k])
+    return {"worst": {"index": [i, j],
+                      "elements": [element(operator, 0, i), element(operator, 1, j)],
+                      "value": float(A[i, j]), "reference": float(B[i, j])}}
+
+
 class _Parity(Check):
+    units = "relative difference (max of Frobenius and entrywise, to the reference's norm)"
+
     def applies(self, case, params):
         return None
 
@@ -42,7 +66,8 @@ class _Parity(Check):
             mx = max_abs(D) / mb if mb else math.inf
         return self.make(case.name, impl.name, params, measured=max(fro, mx), expected=0.0,
                          tolerance=parity_tol(), comparison="le",
-                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name})
+                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name,
+                                  **worst_entry(operator, A, B)})
 
 
 class LaplacianParity(_Parity):
