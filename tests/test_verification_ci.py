@@ -308,3 +308,49 @@ def test_report_groups_failures_by_operator_and_junit_validates(adapter_module, 
         n += len(cases)
     assert int(root.get("tests")) == n == len(d["results"])
     assert int(root.get("failures")) == sum(r["status"] == "fail" for r in d["results"])
+
+
+def _mesh_verdicts(cases, table: bool):
+    from verification import corpus
+    from verification.adapters import create
+    from verification.checks import DEFAULT_CHECKS
+    from verification.runner import run_suite
+
+    ref = create("refimpl")
+    saved = corpus.USE_CORPUS_TABLE[0]
+    corpus.USE_CORPUS_TABLE[0] = table
+    try:
+        rs = run_suite(cases, [ref], [c for c in DEFAULT_CHECKS if c.scope == "mesh"],
+                       reference=ref, quick=True, progress=False)
+    finally:
+        corpus.USE_CORPUS_TABLE[0] = saved
+    return {(r.key, r.mesh, r.implementation): r.status for r in rs}
+
+
+def test_applicability_comes_from_the_mesh_not_the_corpus_table():
+    from verification.corpus import default_cases
+
+    cases = default_cases(True)
+    assert any(c.expected is not None and c.source == "shared" for c in cases) or pytest.skip(
+        "shared meshes missing")
+    with_table = _mesh_verdicts(cases, True)
+    without = _mesh_verdicts(default_cases(True), False)
+    assert with_table == without
+    assert sum(s == "pass" for s in without.values()) > 100
+
+
+def test_a_users_open_mesh_gets_no_false_failure(tmp_path):
+    from refimpl.families import annulus
+
+    from verification.corpus import file_case
+
+    m = annulus(0.5, 1.0, 6)
+    path = tmp_path / "my_scan.obj"  # a name the corpus table does not know
+    path.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in m.V)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in m.F))
+    case = file_case(path)
+    assert case.expected is None
+    verdicts = _mesh_verdicts([case], True)
+    assert not [k for k, s in verdicts.items() if s == "fail"]
+    assert verdicts[("face.mixed_curl_free", "my_scan.obj", "refimpl")] == "skipped"
+    assert verdicts[("topology.boundary_loops", "my_scan.obj", "refimpl")] == "pass"

@@ -103,6 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parity-tol", type=float, metavar="TOL",
                    help="relative tolerance of the parity checks (default 1e-12 scaled to "
                         "--precision)")
+    p.add_argument("--no-corpus-table", action="store_true",
+                   help="decide applicability and expected topology from each mesh itself "
+                        "(computed by the suite from its faces) even for meshes the corpus "
+                        "table knows, as for any user mesh")
     p.add_argument("--require", nargs="+", action="extend", metavar="OPERATOR", default=[],
                    help="operators that must be verified: the run fails for an "
                         "implementation on which no passing check exercises one of them "
@@ -242,6 +246,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"refimpl-verify: warning: no parity reference ({exc})", file=sys.stderr)
 
     progress = not args.no_progress and sys.stderr.isatty()
+    from . import corpus
+
+    saved_table = corpus.USE_CORPUS_TABLE[0]
+    if args.no_corpus_table:
+        corpus.USE_CORPUS_TABLE[0] = False
     stream_path = args.stream or (args.json + "l" if args.json else None)
     try:
         stream = _JsonLines(stream_path) if stream_path else None
@@ -262,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
     finally:
+        corpus.USE_CORPUS_TABLE[0] = saved_table
         if stream is not None:
             stream.close()
 
@@ -274,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     options = {"quick": args.quick, "meshes": [c.name for c in cases],
                "implementations": impl_names, "checks": args.check or ["*"],
                "workers": args.workers, "unit_timeout": args.unit_timeout,
-               "precision": args.precision,
+               "precision": args.precision, "corpus_table": not args.no_corpus_table,
                "parity_tol": args.parity_tol or (DEFAULT_PARITY_TOL * PRECISIONS[args.precision]
                                                  / EPS),
                "require": args.require,

@@ -192,6 +192,71 @@ class MeshCase:
     def unload(self) -> None:
         """Drop the arrays (a sweep over large meshes holds one mesh at a time)."""
         self.V = self.F = None
+        self._topology = None
+
+    @property
+    def topology(self) -> Topology | None:
+        """The topology of the loaded mesh, computed by the suite from ``F`` alone
+        (:func:`topology_of`); None if not loaded."""
+        if self.F is None:
+            return None
+        if getattr(self, "_topology", None) is None:
+            self._topology = topology_of(self.F, len(self.V))
+        return self._topology
+
+    @property
+    def facts(self) -> Topology | None:
+        """The topology checks decide applicability on (and expect): the corpus table's
+        literal value when the table is in use and knows the mesh, else :attr:`topology`."""
+        if self.expected is not None and USE_CORPUS_TABLE[0]:
+            return self.expected
+        return self.topology
+
+    @property
+    def facts_source(self) -> str:
+        if self.expected is not None and USE_CORPUS_TABLE[0]:
+            return self.expected_source
+        return "computed by the suite from the faces"
+
+
+#: ``[True]``: checks take a known mesh's topology from the literal table; ``[False]``
+#: (``--no-corpus-table``): from the mesh itself, as for a mesh the table does not know.
+USE_CORPUS_TABLE = [os.environ.get("REFIMPL_VERIFY_CORPUS_TABLE", "1") != "0"]
+
+
+def topology_of(F: np.ndarray, n_vertices: int) -> Topology:
+    """χ, genus, boundary loops and components of an oriented manifold mesh from its faces:
+    χ = nV − nE + nF; components of the vertex graph; boundary loops = components of the
+    graph of boundary edges (edges with one incident face); genus = (2c − χ − b)/2."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    F = np.asarray(F, dtype=np.int64)
+    nV = int(n_vertices)
+    he = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
+    edges, counts = np.unique(he, axis=0, return_counts=True)
+    chi = nV - len(edges) + len(F)
+    A = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(nV, nV))
+    c = int(connected_components(A, directed=False)[0])
+    bd = edges[counts == 1]
+    if len(bd):
+        used, inv = np.unique(bd.ravel(), return_inverse=True)
+        inv = inv.reshape(-1, 2)
+        B = sp.coo_matrix((np.ones(len(bd)), (inv[:, 0], inv[:, 1])), shape=(len(used),) * 2)
+        b = int(connected_components(B, directed=False)[0])
+    else:
+        b = 0
+    twice = 2 * c - chi - b
+    if twice % 2 == 0:
+        return Topology(chi, twice // 2, b, c)
+    return _topology_unchecked(chi, twice, b, c)
+
+
+def _topology_unchecked(chi: int, twice: int, b: int, c: int) -> Topology:
+    t = object.__new__(Topology)  # an odd 2g means a non-orientable input; keep the counts
+    for k, v in (("chi", chi), ("genus", twice // 2), ("boundary_loops", b), ("components", c)):
+        object.__setattr__(t, k, v)
+    return t
 
 
 def _trimesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:

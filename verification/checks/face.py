@@ -111,7 +111,7 @@ def _tangent_random(n, k, seed):
 
 class _FaceCheck(Check):
     def _closed_only(self, case):
-        if case.expected is not None and case.expected.boundary_loops > 0:
+        if case.facts is not None and case.facts.boundary_loops > 0:
             return "holds on closed meshes only (boundary edges break it; errata E7, E9)"
         return None
 
@@ -202,7 +202,7 @@ class HarmonicDimension(_FaceCheck):
     operators = ("face_gradient", "cr_gradient")
 
     def applies(self, case, params):
-        e = case.expected
+        e = case.facts
         if e is None:
             return "no expected topology"
         if e.boundary_loops > 0 and e.components > 1:
@@ -210,7 +210,7 @@ class HarmonicDimension(_FaceCheck):
         return None
 
     def run(self, ctx, case, impl, params):
-        e = case.expected
+        e = case.facts
         expect = 2 * e.genus + (e.boundary_loops - 1 if e.boundary_loops else 0)
         G, Gcr = ctx.op(impl, "face_gradient"), ctx.op(impl, "cr_gradient")
         V, F = case.V, case.F

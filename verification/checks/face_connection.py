@@ -47,7 +47,7 @@ def _wrap(x):
 
 class _Closed(Check):
     def _closed(self, case):
-        e = case.expected
+        e = case.facts
         if e is None:
             return "no expected topology"
         if e.boundary_loops > 0:

@@ -18,7 +18,9 @@ from .base import Check, Context, Result, eps, max_abs, max_row_nnz
 
 
 def _counted_chi(case) -> tuple[int, str]:
-    if case.expected is not None:
+    from ..corpus import USE_CORPUS_TABLE
+
+    if case.expected is not None and USE_CORPUS_TABLE[0]:
         return case.expected.chi, case.expected_source
     F = case.F
     e = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)

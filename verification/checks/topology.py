@@ -8,17 +8,14 @@ from .base import Check, Context, Result
 class _TopologyCheck(Check):
     attribute: str  # field of corpus.Topology holding the expected value
 
-    def applies(self, case, params):
-        if case.expected is None:
-            return f"no expected topology for {case.name} (not in the corpus table)"
-        return None
-
     def run(self, ctx: Context, case, impl, params) -> Result:
+        # The corpus table's literal value for a known mesh; for any other mesh (or with
+        # --no-corpus-table) the suite's own count from F (corpus.topology_of).
         measured = ctx.op(impl, self.operators[0])
-        expected = getattr(case.expected, self.attribute)
+        expected = getattr(case.facts, self.attribute)
         return self.make(case.name, impl.name, params, measured=measured, expected=expected,
                          tolerance=0, comparison="equal",
-                         details={"expected_source": case.expected_source})
+                         details={"expected_source": case.facts_source})
 
 
 class EulerCharacteristic(_TopologyCheck):
