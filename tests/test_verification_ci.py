@@ -354,3 +354,51 @@ def test_a_users_open_mesh_gets_no_false_failure(tmp_path):
     assert not [k for k, s in verdicts.items() if s == "fail"]
     assert verdicts[("face.mixed_curl_free", "my_scan.obj", "refimpl")] == "skipped"
     assert verdicts[("topology.boundary_loops", "my_scan.obj", "refimpl")] == "pass"
+
+
+def test_exact_arithmetic_check_counts_digits_lost_on_a_needle_triangle():
+    import numpy as np
+    import scipy.sparse as sp
+
+    from verification.adapters import create
+    from verification.adapters.base import Implementation
+    from verification.checks import DEFAULT_CHECKS
+    from verification.checks.base import Context
+    from verification.checks.exact import ExactCotanLaplacian
+    from verification.corpus import MeshCase
+
+    class Acos(Implementation):
+        """Cotangents through arccos then 1/tan: fine on good triangles, not on needles."""
+        name = "acos"
+        provides = frozenset({"cotan_laplacian"})
+
+        def cotan_laplacian(self, V, F):
+            P, I, J, W = V[F], [], [], []
+            for c in range(3):  # the three corners, vectorized over faces
+                a, b = P[:, (c + 1) % 3] - P[:, c], P[:, (c + 2) % 3] - P[:, c]
+                cs = np.einsum("fi,fi->f", a, b) / (np.linalg.norm(a, axis=1)
+                                                    * np.linalg.norm(b, axis=1))
+                w = 0.5 / np.tan(np.arccos(cs))
+                i, j = F[:, (c + 1) % 3], F[:, (c + 2) % 3]
+                I += [i, j, i, j]
+                J += [j, i, i, j]
+                W += [-w, -w, w, w]
+            return sp.csr_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))),
+                                 shape=(len(V),) * 2)
+
+    # a square fan whose centre sits 1e-6 above the bottom edge: a 179.9998° corner
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 1e-6, 0]], float)
+    V[:, 2] = 0.1 * V[:, 0] * V[:, 1]
+    F = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    case = MeshCase("needle", "family", None, "", lambda: (V, F))
+    assert case.load()
+    out = {}
+    for impl in (create("refimpl"), Acos()):
+        ctx = Context(None, False)
+        ctx.begin_case(case)
+        out[impl.name] = ExactCotanLaplacian().run(ctx, case, impl, {})
+    assert out["refimpl"].status == "pass" and out["refimpl"].details["digits_lost"] < 2
+    assert out["acos"].status == "fail" and out["acos"].details["digits_lost"] > 8
+    # the worst entry is an edge of the needle face (0, 1, 4)
+    assert set(out["acos"].details["worst"]["elements"]) <= {"vertex 0", "vertex 1", "vertex 4"}
+    assert "exact.cotan_laplacian" not in {c.id for c in DEFAULT_CHECKS}  # opt-in

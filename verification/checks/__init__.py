@@ -13,7 +13,7 @@ from __future__ import annotations
 import fnmatch
 
 from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
-from . import face_connection, findings, flat_torus
+from . import exact, face_connection, findings, flat_torus
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -28,6 +28,7 @@ ALL_CHECKS: list[Check] = [
     *closed_form.CHECKS,
     *flat_torus.CHECKS,
     *findings.CHECKS,
+    *exact.CHECKS,
 ]
 
 # The default selection: every check that is not opt-in.
