@@ -449,6 +449,15 @@ def _run_suite(cases, impls, checks, *, reference, quick, progress, workers, fac
     if scheduler is None and unit_timeout and fork_available():
         ctx = Context(reference, quick)
         by_id = {c.id: c for c in checks}
+        # Build the studies' icospheres once, before forking, so that the unit processes
+        # share them instead of each rebuilding its levels.
+        for c in studies:
+            for fam in c.study_families(quick):
+                if fam.function == "icosphere":
+                    try:
+                        ctx.sphere(int(fam.kwargs["level"]))
+                    except Exception:  # noqa: BLE001  (the study reports it in its unit)
+                        pass
 
         def run_unit(i, start, on_check):
             u = units[i]
