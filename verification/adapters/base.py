@@ -1,4 +1,8 @@
-"""The adapter protocol: canonical operator names and conventions, documented once.
+"""The adapter protocol: canonical operator names and conventions.
+
+The authority on every operator (name, parameters, shape, dtype, sign, units, the method an
+adapter implements) is :mod:`verification.adapters.registry`; ``docs/protocol.md`` is generated
+from it. The summary below explains the conventions in prose.
 
 Every implementation under test (refimpl included) is reached only through a subclass of
 :class:`Implementation`. An adapter maps the library's own signs, layouts and conventions to the
@@ -51,8 +55,11 @@ the flattened layout in which row ``3 f + c`` is component ``c`` of face ``f``)
         incident face areas. Units of area.
 
 An adapter declares what it provides in ``provides`` (a set of canonical names, mass kinds
-spelled ``mass_matrix[KIND]``). Checks ask ``supports(name)`` first and emit a *skipped*
-result with the adapter's reason when the operator is missing.
+spelled ``mass_matrix[KIND]``; an unregistered name is a usage error) and what else it can do
+in ``capabilities`` (e.g. ``"intrinsic"``, see :meth:`Implementation.intrinsic`). Checks ask
+``supports(name)`` first and emit a *skipped* result with the adapter's reason when the
+operator is missing. The DEC (notes Part II), vertex-based (Part III) and face-connection
+operators are listed in the registry and on the protocol page.
 """
 
 from __future__ import annotations
@@ -115,7 +122,7 @@ def mass_key(kind: str) -> str:
     """Canonical operator name of the mass matrix of ``kind`` (e.g. ``mass_matrix[galerkin]``)."""
     if kind not in MASS_KINDS:
         raise ValueError(f"unknown mass kind {kind!r}; expected one of {MASS_KINDS}")
-    return f"mass_matrix[{kind}]"
+    return registry.name("mass_matrix", kind=kind)
 
 
 class Implementation:
