@@ -211,6 +211,13 @@ class Check:
                       message=f"{type(exc).__name__}: {exc}", params=dict(params))
 
 
+def facts(case):
+    """The topology a check decides applicability on: ``case.facts`` (corpus table or computed
+    from the mesh, :class:`~verification.corpus.MeshCase`), or ``case.expected`` for a
+    minimal case object that only carries that."""
+    return case.facts if hasattr(case, "facts") else getattr(case, "expected", None)
+
+
 def max_row_nnz(A) -> int:
     return int(np.diff(A.indptr).max()) if A.shape[0] else 0
 

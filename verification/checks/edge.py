@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..adapters.dec import canonical_edges, evaluate_dec, supports_dec
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, eps, max_abs, max_row_nnz, parity_tol
+from .base import FAIL, Check, eps, facts, max_abs, max_row_nnz, parity_tol
 from .parity import worst_entry
 from .convergence import fit_rate
 
@@ -138,7 +138,7 @@ class HarmonicDimension(_Edge):
     dec_ops = ("dec_d0", "dec_d1")
 
     def applies(self, case, params):
-        t = case.facts
+        t = facts(case)
         if t is None:
             return "topology of this mesh is not known to the suite"
         if t.boundary_loops and t.components != 1:
@@ -168,7 +168,7 @@ class HarmonicDimension(_Edge):
                              tolerance=0, comparison="equal",
                              message="1ᵀ d1 ≠ 0 on a closed component: face orientations")
         dim = nE - (nV - cv) - (nF - len(closed))
-        t = case.facts
+        t = facts(case)
         expect = 2 * t.genus + max(t.boundary_loops - 1, 0)
         return self.make(case.name, impl.name, params, measured=int(dim), expected=int(expect),
                          tolerance=0, comparison="equal",
@@ -236,7 +236,7 @@ class FreeBoundaryClosure(_Edge):
     dec_ops = ("dec_d0", "dec_d1", "dec_star1[circumcentric]")
 
     def applies(self, case, params):
-        t = case.facts
+        t = facts(case)
         if t is None or not t.boundary_loops:
             return "needs a mesh with boundary"
         V = np.asarray(case.V, dtype=float)

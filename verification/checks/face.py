@@ -22,7 +22,7 @@ from refimpl.linalg import spd_factor
 
 from ..adapters.base import canonical_edges
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, Result, max_abs, scaled
+from .base import FAIL, Check, facts, max_abs, Result, scaled
 from .convergence import RATE_TOL, fit_rate, sphere_spectrum
 from .parity import _Parity
 
@@ -111,7 +111,7 @@ def _tangent_random(n, k, seed):
 
 class _FaceCheck(Check):
     def _closed_only(self, case):
-        if case.facts is not None and case.facts.boundary_loops > 0:
+        if facts(case) is not None and facts(case).boundary_loops > 0:
             return "holds on closed meshes only (boundary edges break it; errata E7, E9)"
         return None
 
@@ -202,7 +202,7 @@ class HarmonicDimension(_FaceCheck):
     operators = ("face_gradient", "cr_gradient")
 
     def applies(self, case, params):
-        e = case.facts
+        e = facts(case)
         if e is None:
             return "no expected topology"
         if e.boundary_loops > 0 and e.components > 1:
@@ -210,7 +210,7 @@ class HarmonicDimension(_FaceCheck):
         return None
 
     def run(self, ctx, case, impl, params):
-        e = case.facts
+        e = facts(case)
         expect = 2 * e.genus + (e.boundary_loops - 1 if e.boundary_loops else 0)
         G, Gcr = ctx.op(impl, "face_gradient"), ctx.op(impl, "cr_gradient")
         V, F = case.V, case.F

@@ -19,7 +19,7 @@ import scipy.sparse.linalg as sla
 from refimpl.linalg import shift_invert_operator
 
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, Result, scaled
+from .base import FAIL, Check, facts, Result, scaled
 from .convergence import RATE_TOL, fit_rate
 from .face import _normals_areas
 
@@ -47,7 +47,7 @@ def _wrap(x):
 
 class _Closed(Check):
     def _closed(self, case):
-        e = case.facts
+        e = facts(case)
         if e is None:
             return "no expected topology"
         if e.boundary_loops > 0:

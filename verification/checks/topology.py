@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .base import Check, Context, Result
+from .base import Check, Context, facts, Result
 
 
 class _TopologyCheck(Check):
@@ -12,10 +12,11 @@ class _TopologyCheck(Check):
         # The corpus table's literal value for a known mesh; for any other mesh (or with
         # --no-corpus-table) the suite's own count from F (corpus.topology_of).
         measured = ctx.op(impl, self.operators[0])
-        expected = getattr(case.facts, self.attribute)
+        expected = getattr(facts(case), self.attribute)
         return self.make(case.name, impl.name, params, measured=measured, expected=expected,
                          tolerance=0, comparison="equal",
-                         details={"expected_source": case.facts_source})
+                         details={"expected_source": getattr(
+                             case, "facts_source", getattr(case, "expected_source", ""))})
 
 
 class EulerCharacteristic(_TopologyCheck):

@@ -16,7 +16,7 @@ import scipy.sparse.linalg as sla
 
 from ..adapters.base import VERTEX_SYMMETRIES, design_singularities
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, eps, max_abs
+from .base import FAIL, Check, eps, facts, max_abs
 from .convergence import fit_rate
 
 RATE_TOL = 0.15
@@ -25,7 +25,7 @@ FULL_LEVELS = (1, 2, 3, 4, 5)
 
 
 def _closed(case):
-    e = case.facts
+    e = facts(case)
     if e is None:
         return "no expected topology"
     if e.boundary_loops:
@@ -52,7 +52,7 @@ class VertexGaussBonnet(Check):
 
     def run(self, ctx, case, impl, params):
         K = ctx.op(impl, "vertex_face_curvature")
-        chi = case.facts.chi
+        chi = facts(case).chi
         tol = 8 * math.pi * eps() * (3 * len(case.F) + len(case.V))
         return self.make(case.name, impl.name, params, measured=float(K.sum()),
                          expected=2 * math.pi * chi, tolerance=tol, comparison="abs",
@@ -136,7 +136,7 @@ class VertexPoincareHopf(Check):
         k = ctx.op(impl, self.required(params)[0])
         n = params["n"]
         return self.make(case.name, impl.name, params, measured=int(k.sum()),
-                         expected=n * case.facts.chi, tolerance=0, comparison="equal",
+                         expected=n * facts(case).chi, tolerance=0, comparison="equal",
                          details={"n_singular_faces": int((k != 0).sum()),
                                   "positive": int((k > 0).sum()), "negative": int((k < 0).sum())})
 
@@ -164,7 +164,7 @@ class VertexDesignedSingularities(Check):
 
     def applies(self, case, params):
         why = _closed(case)
-        if why is None and case.facts.components != 1:
+        if why is None and facts(case).components != 1:
             return "several components (the suite's singularity set is per connected surface)"
         return why
 
@@ -179,7 +179,7 @@ class VertexDesignedSingularities(Check):
         return self.make(case.name, impl.name, params, measured=int(len(wrong)), expected=0,
                          tolerance=0, comparison="equal",
                          details={"n_prescribed": len(spec), "index_sum_times_n": int(k.sum()),
-                                  "n_chi": n * case.facts.chi,
+                                  "n_chi": n * facts(case).chi,
                                   "wrong_faces": wrong[:10].tolist()})
 
 
