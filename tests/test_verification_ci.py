@@ -288,7 +288,7 @@ def test_report_groups_failures_by_operator_and_junit_validates(adapter_module, 
     assert "passes on the same operator:" in section
     assert "`identity.laplacian_constant_kernel`" in section.split("passes on the same")[1]
     # the all-results table lives in a linked file
-    assert "(results.md)" in md and "| status | check |" not in md
+    assert "`results.md` next to this file" in md and "| status | check |" not in md
     assert "| status | check |" in (rep / "results.md").read_text()
     root = ET.parse(junit).getroot()
     assert root.tag == "testsuites"

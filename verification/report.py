@@ -514,8 +514,8 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
     lines += failures_by_operator(payload)
     table = write_results_table(payload, outdir)
     lines += ["", "## Results", "",
-              f"Every result (status, measured, expected, tolerance, equation, time): "
-              f"[{table.name}]({table.name}); machine-readable: the JSON (`--json`)."]
+              f"Every result (status, measured, expected, tolerance, equation, time) is in "
+              f"`{table.name}` next to this file; machine-readable: the JSON (`--json`)."]
     groups = _convergence_groups(payload)
     if groups:
         lines += ["", "## Convergence: unit-sphere spectrum", "",
