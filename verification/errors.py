@@ -50,3 +50,6 @@ class FileAdapterError(VerificationError):
     content or the checksum of any file (see :mod:`verification.adapters.file_adapter`).
     The CLI treats it as a usage error (exit status 2).
     """
+class UnknownOperatorName(VerificationError):
+    """An adapter's ``provides`` (or ``--require``) names an operator the registry does not
+    know; the message names the nearest registered name."""

@@ -87,7 +87,6 @@ from . import _mtx, _npz
 from ._confine import check_lexically, open_inside, resolve_inside, show
 from .base import (
     INTEGER_OPERATORS,
-    OPERATORS,
     VERTEX_OPERATORS,
     Implementation,
     canonical_edges,
@@ -117,12 +116,12 @@ COMPRESSION_FLOOR = 1 << 20
 #: Longest implementation, version or mesh name (characters).
 MAX_NAME_CHARS = 200
 
-try:  # the DEC part of the protocol is optional (added by the edge-based part)
-    from .dec import DEC_OPERATORS
-except ImportError:  # pragma: no cover
-    DEC_OPERATORS = ()
+from . import registry
+from .dec import DEC_OPERATORS
 
-ALL_FILE_OPERATORS: tuple[str, ...] = tuple(OPERATORS) + tuple(DEC_OPERATORS)
+# Every registered operator a file can hold (a given field's indices need the field).
+ALL_FILE_OPERATORS: tuple[str, ...] = tuple(n for n, o in registry.REGISTRY.items()
+                                            if o.evaluable)
 
 # convention key -> (operators it applies to, allowed values, canonical value)
 CONVENTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
@@ -308,8 +307,8 @@ def _validate_entry(where: str, op: str, entry) -> None:
         raise FileAdapterError(f"{where}: {op} is a function of a field the suite supplies; "
                                "it cannot be given as a file (leave it out)")
     if op not in ALL_FILE_OPERATORS:
-        raise FileAdapterError(f"{where}: unknown operator name; canonical names are "
-                               f"{', '.join(o for o in ALL_FILE_OPERATORS if o not in _NOT_FILES)}")
+        raise FileAdapterError(f"{where}: unknown operator name{registry.suggest(op)} "
+                               "(canonical names: docs/protocol.md)")
     if not isinstance(entry, dict):
         raise FileAdapterError(f"{where}: must be a table with 'file' or 'value'")
     if op in INTEGER_OPERATORS:
@@ -549,29 +548,8 @@ def load_array(path: Path, sha256: str | None = None):
 
 
 def expected_shape(op: str, nV: int, nF: int, nE: int) -> tuple[int, ...]:
-    """Canonical shape of ``op`` (vectors as (n,))."""
-    if op in ("cotan_laplacian",) or op.startswith("mass_matrix["):
-        return (nV, nV)
-    if op == "angle_defect":
-        return (nV,)
-    if op == "face_gradient":
-        return (3 * nF, nV)
-    if op == "cr_gradient":
-        return (3 * nF, nE)
-    if op in ("cr_laplacian", "cr_mass_matrix"):
-        return (nE, nE)
-    if op == "vertex_face_curvature" or op.startswith(("vertex_smoothest_indices",
-                                                        "vertex_designed_indices")):
-        return (nF,)
-    if op.startswith("vertex_"):
-        return (nV, nV)
-    if op == "face_vertex_holonomy" or op.startswith("face_smoothest_indices"):
-        return (nV,)
-    if op.startswith("face_nfield_energy"):
-        return (nF, nF)
-    base = op.split("[")[0]
-    return {"dec_d0": (nE, nV), "dec_d1": (nF, nE), "dec_star0": (nV, nV),
-            "dec_star1": (nE, nE), "dec_star2": (nF, nF)}[base]
+    """Canonical shape of ``op`` (vectors as (n,)), from the operator registry."""
+    return registry.shape(op, nV, nF, nE)
 
 
 class _MeshTopo:
@@ -648,7 +626,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
             A = A[:, 0]
         if A.shape != shape:
             raise FileAdapterError(f"{where}: shape {A.shape}, expected {shape} (or {shape[0]}x1)")
-        if op in _INDICES:
+        if registry.lookup(op).dtype == "int64":
             if np.iscomplexobj(A) or not np.issubdtype(A.dtype, np.number):
                 raise FileAdapterError(f"{where}: dtype {A.dtype}, expected integers")
             if not np.issubdtype(A.dtype, np.integer):
@@ -663,7 +641,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
         if np.iscomplexobj(A):
             raise FileAdapterError(f"{where}: complex values for a real operator")
         A = A.astype(np.float64)
-        bad = np.flatnonzero(np.isinf(A) if op in _NAN_ALLOWED else ~np.isfinite(A))
+        bad = np.flatnonzero(~np.isfinite(A) & ~(np.isnan(A) & registry.lookup(op).allow_nan))
         if bad.size:
             raise FileAdapterError(f"{where}: non-finite value {A[bad[0]]} at index {bad[0]}")
         return A
@@ -673,7 +651,7 @@ def validate_operator(op: str, A, path: Path, topo: _MeshTopo):
     if A.shape != shape:
         raise FileAdapterError(f"{where}: shape {A.shape}, expected {shape} "
                                f"(nV={topo.nV}, nF={topo.nF}, nE={topo.nE})")
-    if op in _COMPLEX:
+    if registry.lookup(op).dtype == "complex128":
         if not (np.issubdtype(A.dtype, np.complexfloating) or np.issubdtype(A.dtype, np.floating)):
             raise FileAdapterError(f"{where}: dtype {A.dtype}, expected complex")
         A = A.astype(np.complex128)
@@ -925,7 +903,7 @@ class FileAdapter(Implementation):
         return self._get(op, V, F)
 
     def face_connection_operator(self, V, F, name, n):
-        op = f"face_{name}" if n is None else f"face_{name}[n={n}]"
+        op = registry.name(f"face_{name}", **({} if n is None else {"n": n}))
         return self._get(op, V, F)
 
     # DEC operators (verification.adapters.dec) ----------------------------------------------

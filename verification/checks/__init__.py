@@ -13,7 +13,7 @@ from __future__ import annotations
 import fnmatch
 
 from . import closed_form, convergence, edge, face, identities, parity, topology, vertex
-from . import face_connection, findings, flat_torus, intrinsic
+from . import exact, face_connection, findings, flat_torus, intrinsic
 from .base import FAIL, PASS, SKIPPED, Check, Context, Result
 
 ALL_CHECKS: list[Check] = [
@@ -29,6 +29,7 @@ ALL_CHECKS: list[Check] = [
     *flat_torus.CHECKS,
     *intrinsic.CHECKS,
     *findings.CHECKS,
+    *exact.CHECKS,
 ]
 
 # The default selection: every check that is not opt-in.

@@ -15,6 +15,9 @@ from ..corpus import MeshCase
 PASS, FAIL, SKIPPED = "pass", "fail", "skipped"
 EPS = float(np.finfo(np.float64).eps)
 
+from ..profile import (DEFAULT_PARITY_TOL, PRECISIONS, eps, parity_tol,  # noqa: E402,F401
+                       precision, scaled, set_profile)
+
 
 @dataclass
 class Result:
@@ -146,6 +149,8 @@ class Check:
     scope: ClassVar[str] = "mesh"
     # Canonical operators the check needs; used by --list and for skip decisions.
     operators: ClassVar[tuple[str, ...]] = ()
+    # What ``measured`` is measured in (shown in the report next to the value).
+    units: ClassVar[str] = ""
 
     def variants(self) -> list[dict]:
         """Parameter sets the check runs with (e.g. one per mass kind); one result each."""
@@ -158,6 +163,28 @@ class Check:
     def required(self, params: dict) -> tuple[str, ...]:
         return self.operators
 
+    def uses(self, params: dict) -> frozenset[str]:
+        """Registered operators this check exercises with ``params`` (for ``--require`` and
+        the coverage floor): :meth:`required` plus the DEC operators the check resolves
+        itself (``dec_ops``/``OPS``)."""
+        from ..adapters.registry import REGISTRY
+
+        ops = set(self.required(params)) | set(getattr(self, "dec_ops", ())) | set(
+            getattr(self, "OPS", ()))
+        return frozenset(o for o in ops if o in REGISTRY)
+
+    def study_families(self, quick: bool) -> list:
+        """The (V, F) meshes a study evaluates operators on, as corpus ``Family`` records
+        (default: the icosphere levels of a study labelled ``icosphere-…``); the golden
+        export writes them so that a file implementation can be run on the studies."""
+        if self.scope != "study" or not hasattr(self, "levels"):
+            return []
+        if not self.mesh_label(quick).startswith("icosphere-"):
+            return []
+        from ..corpus import icosphere_family
+
+        return [icosphere_family(lv) for lv in self.levels(quick) if isinstance(lv, int)]
+
     def run(self, ctx: Context, case: MeshCase, impl: Implementation, params: dict) -> Result:
         raise NotImplementedError(f"{type(self).__name__} is a study; use run_study")
 
@@ -169,9 +196,11 @@ class Check:
     def make(self, mesh: str, impl: str, params: dict, *, measured, expected, tolerance,
              comparison: str, message: str = "", details: dict | None = None) -> Result:
         status = PASS if compare(measured, expected, tolerance, comparison) else FAIL
+        details = dict(details or {})
+        if self.units:
+            details.setdefault("units", self.units)
         return Result(self.id, self.title, mesh, impl, status, self.equation, measured,
-                      expected, tolerance, comparison, message, 0.0, dict(params),
-                      details or {})
+                      expected, tolerance, comparison, message, 0.0, dict(params), details)
 
     def skip(self, mesh: str, impl: str, params: dict, reason: str) -> Result:
         return Result(self.id, self.title, mesh, impl, SKIPPED, self.equation,
@@ -180,6 +209,13 @@ class Check:
     def error(self, mesh: str, impl: str, params: dict, exc: BaseException) -> Result:
         return Result(self.id, self.title, mesh, impl, FAIL, self.equation,
                       message=f"{type(exc).__name__}: {exc}", params=dict(params))
+
+
+def facts(case):
+    """The topology a check decides applicability on: ``case.facts`` (corpus table or computed
+    from the mesh, :class:`~verification.corpus.MeshCase`), or ``case.expected`` for a
+    minimal case object that only carries that."""
+    return case.facts if hasattr(case, "facts") else getattr(case, "expected", None)
 
 
 def max_row_nnz(A) -> int:

@@ -16,7 +16,8 @@ from scipy.sparse.csgraph import connected_components
 
 from ..adapters.dec import canonical_edges, evaluate_dec, supports_dec
 from ..corpus import mean_edge_length
-from .base import EPS, FAIL, Check, max_abs, max_row_nnz
+from .base import FAIL, Check, eps, facts, max_abs, max_row_nnz, parity_tol
+from .parity import worst_entry
 from .convergence import fit_rate
 
 PARITY_TOL = 1e-12
@@ -91,7 +92,7 @@ class CodifferentialLaplacian(_Edge):
         L = ctx.op(impl, "cotan_laplacian")
         A = (D0.T @ S1 @ D0).tocsr()
         return self.make(case.name, impl.name, params, measured=max_abs(A - L) / max_abs(L),
-                         expected=0.0, tolerance=16 * max_row_nnz(L) * EPS, comparison="le")
+                         expected=0.0, tolerance=16 * max_row_nnz(L) * eps(), comparison="le")
 
 
 class StokesLinear(_Edge):
@@ -120,7 +121,7 @@ class StokesLinear(_Edge):
         e1 = np.abs(ops["dec_d1"] @ c - flux).max() / (np.abs(A).max() * R * h)
         e0 = np.abs(ops["dec_d0"] @ (V @ g) - d @ g).max() / (np.abs(g).max() * h)
         return self.make(case.name, impl.name, params, measured=max(e1, e0), expected=0.0,
-                         tolerance=64 * EPS * R / h, comparison="le",
+                         tolerance=64 * eps() * R / h, comparison="le",
                          details={"d1_error": e1, "d0_error": e0})
 
 
@@ -137,7 +138,7 @@ class HarmonicDimension(_Edge):
     dec_ops = ("dec_d0", "dec_d1")
 
     def applies(self, case, params):
-        t = case.expected
+        t = facts(case)
         if t is None:
             return "topology of this mesh is not known to the suite"
         if t.boundary_loops and t.components != 1:
@@ -167,7 +168,7 @@ class HarmonicDimension(_Edge):
                              tolerance=0, comparison="equal",
                              message="1ᵀ d1 ≠ 0 on a closed component: face orientations")
         dim = nE - (nV - cv) - (nF - len(closed))
-        t = case.expected
+        t = facts(case)
         expect = 2 * t.genus + max(t.boundary_loops - 1, 0)
         return self.make(case.name, impl.name, params, measured=int(dim), expected=int(expect),
                          tolerance=0, comparison="equal",
@@ -235,7 +236,7 @@ class FreeBoundaryClosure(_Edge):
     dec_ops = ("dec_d0", "dec_d1", "dec_star1[circumcentric]")
 
     def applies(self, case, params):
-        t = case.expected
+        t = facts(case)
         if t is None or not t.boundary_loops:
             return "needs a mesh with boundary"
         V = np.asarray(case.V, dtype=float)
@@ -261,7 +262,7 @@ class FreeBoundaryClosure(_Edge):
             worst = max(worst, div, curl)
         tang = np.abs(D0.T @ (S1 @ ((V[E[:, 1]] - V[E[:, 0]]) @ Vt[0]))).max() / scale
         return self.make(case.name, impl.name, params, measured=worst, expected=0.0,
-                         tolerance=64 * EPS, comparison="le",
+                         tolerance=64 * eps(), comparison="le",
                          details={"tangential_closure_residual": float(tang)})
 
 
@@ -270,12 +271,16 @@ class DecParity(_Edge):
 
     id = "parity.dec"
     title = "DEC operators equal the reference"
+    units = "relative difference (max of Frobenius and entrywise, to the reference's norm)"
     equation = "d0, d1, ⋆0, ⋆1, ⋆2 of impl = of refimpl (canonical edges and signs)"
 
     def variants(self):
         from ..adapters.dec import DEC_OPERATORS
 
         return [{"operator": op} for op in DEC_OPERATORS]
+
+    def uses(self, params):
+        return frozenset({params["operator"]})
 
     def run(self, ctx, case, impl, params):
         op = params["operator"]
@@ -295,8 +300,9 @@ class DecParity(_Edge):
         fro = float(np.sqrt((D.data ** 2).sum())) / nb if nb else math.inf
         mx = max_abs(D) / max_abs(B) if max_abs(B) else math.inf
         return self.make(case.name, impl.name, params, measured=max(fro, mx), expected=0.0,
-                         tolerance=PARITY_TOL, comparison="le",
-                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name})
+                         tolerance=parity_tol(), comparison="le",
+                         details={"rel_frobenius": fro, "rel_max": mx, "reference": ref.name,
+                                  **worst_entry(op, A, B)})
 
 
 class HodgeSpectrum(Check):

@@ -22,7 +22,7 @@ from refimpl.linalg import spd_factor
 
 from ..adapters.base import canonical_edges
 from ..corpus import mean_edge_length
-from .base import FAIL, Check, Result, max_abs
+from .base import FAIL, Check, facts, max_abs, Result, scaled
 from .convergence import RATE_TOL, fit_rate, sphere_spectrum
 from .parity import _Parity
 
@@ -111,13 +111,14 @@ def _tangent_random(n, k, seed):
 
 class _FaceCheck(Check):
     def _closed_only(self, case):
-        if case.expected is not None and case.expected.boundary_loops > 0:
+        if facts(case) is not None and facts(case).boundary_loops > 0:
             return "holds on closed meshes only (boundary edges break it; errata E7, E9)"
         return None
 
     def _result(self, case, impl, params, rel, details=None):
         return self.make(case.name, impl.name, params, measured=rel, expected=0.0,
-                         tolerance=IDENTITY_TOL, comparison="le", details=details or {})
+                         tolerance=scaled(IDENTITY_TOL), comparison="le",
+                         details=details or {})
 
 
 class CRAveraging(_FaceCheck):
@@ -165,7 +166,7 @@ class CRPairingCounterexample(_FaceCheck):
         n, a = _normals_areas(case.V, case.F)
         P = Gcr.T @ sp.diags(np.repeat(a, 3)) @ _rotation(n) @ Gcr
         return self.make(case.name, impl.name, params, measured=max_abs(P), expected=2.0,
-                         tolerance=1e-10, comparison="abs")
+                         tolerance=scaled(1e-10), comparison="abs")
 
 
 class Eq12Laplacian(_FaceCheck):
@@ -201,7 +202,7 @@ class HarmonicDimension(_FaceCheck):
     operators = ("face_gradient", "cr_gradient")
 
     def applies(self, case, params):
-        e = case.expected
+        e = facts(case)
         if e is None:
             return "no expected topology"
         if e.boundary_loops > 0 and e.components > 1:
@@ -209,7 +210,7 @@ class HarmonicDimension(_FaceCheck):
         return None
 
     def run(self, ctx, case, impl, params):
-        e = case.expected
+        e = facts(case)
         expect = 2 * e.genus + (e.boundary_loops - 1 if e.boundary_loops else 0)
         G, Gcr = ctx.op(impl, "face_gradient"), ctx.op(impl, "cr_gradient")
         V, F = case.V, case.F
@@ -335,7 +336,7 @@ class SphereDecompositionRate(_Study):
         out = [self._rate_result(label, impl, {**params, "part": "gradient"}, hs, eg, {}),
                self._rate_result(label, impl, {**params, "part": "rotated_gradient"}, hs, er, {})]
         out.append(self.make(label, impl.name, {**params, "part": "harmonic"}, measured=max(eh),
-                             expected=0.0, tolerance=1e-10, comparison="le",
+                             expected=0.0, tolerance=scaled(1e-10), comparison="le",
                              message="genus 0: the harmonic part must vanish at every level"))
         return out
 
@@ -349,6 +350,11 @@ class TorusHarmonicRate(_Study):
     expected_rate = 1.0
     sizes = (12, 24, 48, 96)
     family = "torus(1,0.4)"
+
+    def study_families(self, quick):
+        from ..corpus import torus_family
+
+        return [torus_family(1.0, 0.4, 2 * s, s) for s in self.sizes]
 
     def run_study(self, ctx, impl, params, progress=None):
         from refimpl.families import torus

@@ -14,11 +14,13 @@ import numpy as np
 
 from ..adapters.base import mass_key
 from ..corpus import area_and_first_moment, mean_edge_length
-from .base import EPS, Check, Context, Result, max_abs, max_row_nnz
+from .base import Check, Context, Result, eps, max_abs, max_row_nnz
 
 
 def _counted_chi(case) -> tuple[int, str]:
-    if case.expected is not None:
+    from ..corpus import USE_CORPUS_TABLE
+
+    if case.expected is not None and USE_CORPUS_TABLE[0]:
         return case.expected.chi, case.expected_source
     F = case.F
     e = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
@@ -43,7 +45,7 @@ class GaussBonnet(Check):
     def run(self, ctx: Context, case, impl, params) -> Result:
         K = ctx.op(impl, "angle_defect")
         chi, source = _counted_chi(case)
-        tol = 4 * math.pi * EPS * (3 * len(case.F) + len(case.V))
+        tol = 4 * math.pi * eps() * (3 * len(case.F) + len(case.V))
         return self.make(case.name, impl.name, params, measured=float(K.sum()),
                          expected=2 * math.pi * chi, tolerance=tol, comparison="abs",
                          details={"chi": chi, "expected_source": source})
@@ -64,11 +66,15 @@ class LaplacianConstantKernel(Check):
     def run(self, ctx, case, impl, params) -> Result:
         L = ctx.op(impl, "cotan_laplacian")
         norm = float(abs(L).sum(axis=1).max())
-        resid = float(np.abs(L @ np.ones(L.shape[0])).max())
+        rows = np.abs(L @ np.ones(L.shape[0]))
+        resid = float(rows.max())
         k = max_row_nnz(L)
+        worst = int(np.argmax(rows))
         return self.make(case.name, impl.name, params, measured=resid / norm if norm else math.inf,
-                         expected=0.0, tolerance=4 * k * EPS, comparison="le",
-                         details={"abs_residual": resid, "norm_inf": norm, "max_row_nnz": k})
+                         expected=0.0, tolerance=4 * k * eps(), comparison="le",
+                         details={"abs_residual": resid, "norm_inf": norm, "max_row_nnz": k,
+                                  "worst": {"index": [worst], "elements": [f"vertex {worst}"],
+                                            "value": float(rows[worst]), "reference": 0.0}})
 
 
 class _Symmetry(Check):
@@ -84,7 +90,7 @@ class _Symmetry(Check):
         diff = max_abs(A - A.T)
         return self.make(case.name, impl.name, params,
                          measured=diff / scale if scale else math.inf, expected=0.0,
-                         tolerance=8 * EPS, comparison="le", details={"max_abs": scale})
+                         tolerance=8 * eps(), comparison="le", details={"max_abs": scale})
 
 
 class LaplacianSymmetry(_Symmetry):
@@ -139,7 +145,7 @@ class DirichletEnergyOfEmbedding(Check):
         energy = float(np.einsum("ij,ij->", X, L @ X))
         R = float(np.linalg.norm(X, axis=1).max())
         h = mean_edge_length(case.V, case.F)
-        tol = 16 * max_row_nnz(L) * EPS * R / h
+        tol = 16 * max_row_nnz(L) * eps() * R / h
         return self.make(case.name, impl.name, params, measured=abs(energy / (2 * area) - 1),
                          expected=0.0, tolerance=tol, comparison="le",
                          details={"energy": energy, "two_area": 2 * area, "R_over_h": R / h})
@@ -169,7 +175,7 @@ class MassTotalArea(Check):
         M = ctx.op(impl, mass_key(params["kind"]))
         area, _ = area_and_first_moment(case.V, case.F)
         total = float(M.sum())
-        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * EPS
+        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * eps()
         return self.make(case.name, impl.name, params, measured=abs(total / area - 1),
                          expected=0.0, tolerance=tol, comparison="le",
                          details={"total_mass": total, "area": area})
@@ -202,7 +208,7 @@ class MassFirstMoment(Check):
         got = np.asarray(M.sum(axis=0)).ravel() @ X
         R = float(np.linalg.norm(X, axis=1).max())
         err = float(np.abs(got - moment).max()) / (area * R)
-        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * EPS
+        tol = 4 * (max_row_nnz(M) + math.log2(max(M.nnz, 2)) + 4) * eps()
         return self.make(case.name, impl.name, params, measured=err, expected=0.0,
                          tolerance=tol, comparison="le")
 
