@@ -986,9 +986,10 @@ if DEMO:
 #   interpolated field at O(h) (the lowest-order Nédélec rate).
 # * **Cons**: the normal component jumps across edges (§4 above); the
 #   circumcentric ⋆1 is indefinite on non-Delaunay meshes (spot.obj has 269
-#   edges with ⋆1 ≤ 0, fertility.off 1434), which breaks the Hodge
-#   decomposition's inner product and the eigenproblem (the barycentric star
-#   is the fallback, at lower accuracy); no vector at vertices (the drawings
+#   edges with ⋆1 ≤ 0, fertility.off 1434), so the ⋆1 inner product and the
+#   eigenproblem lose their meaning there (the harmonic basis and the
+#   decomposition stay defined and are computed; the remedy for the rest is
+#   the intrinsic Delaunay triangulation of §10); no vector at vertices (the drawings
 #   average faces); and the free boundary condition of Eq. 17 is only
 #   weakly posed: exact null space of 2 on a flat disk, but λ₃ → 0 with h
 #   (section 8.1), because the continuous div–curl energy ignores harmonic
@@ -1003,3 +1004,122 @@ if DEMO:
         n_bad = int((E.star1(m).diagonal() <= 0).sum())
         print(f"{name:16s} edges with circumcentric ⋆1 <= 0: {n_bad} of {m.n_edges}")
         assert (n_bad == 0) == (name in ("eight.off", "kitten.obj"))   # the Delaunay ones
+
+# %% [markdown]
+# ## 10. Non-Delaunay meshes: what is defined, and the intrinsic Delaunay remedy
+#
+# The circumcentric quantities — $\star_1 = (\cot\alpha + \cot\beta)/2$ (§3), the signed
+# Voronoi $\star_0$, and the face dual-edge weights $2/(\cot\alpha + \cot\beta)$ of Part I §6
+# — are positive exactly where the mesh is Delaunay, and scanned meshes rarely are (§9). Two
+# cases differ, and refimpl treats them differently:
+#
+# * what is still **defined** is computed. The orthonormal harmonic basis needs only the
+#   $k \times k$ Gram matrix $H^\top \star_1 H$ to be positive definite, whatever the signs
+#   of single entries of $\star_1$; the Hodge decomposition needs that and the vertex Poisson
+#   system (the P1 stiffness matrix), and is computed without $\star_1^{-1}$;
+# * what does **not exist** is refused, naming the remedy: with a negative DEC weight on a
+#   non-Delaunay edge, the face n-field energy is not bounded below by the smooth one and its
+#   "smoothest field" minimizes nothing. Uniform weights are not a remedy: they converge to
+#   another energy (errata E51).
+#
+# The remedy is the **intrinsic Delaunay triangulation** of Bobenko and Springborn (2007):
+# the same surface (the same edge-length metric) on the same vertices, re-triangulated by
+# flipping edges of the metric until every $\cot\alpha + \cot\beta \ge 0$. Fisher,
+# Springborn, Schröder and Bobenko (2007) built DEC on it. `refimpl.intrinsic_delaunay` flips
+# batches of independent edges and returns an `IntrinsicTriMesh` that every circumcentric
+# operator accepts.
+
+# %%
+if DEMO:
+    from refimpl import face
+
+if DEMO and have("fertility.off", section="§10 intrinsic Delaunay on fertility.off"):
+    from refimpl.intrinsic import intrinsic_delaunay, is_delaunay
+    from refimpl.intrinsic import smoothest_field as smoothest_field_intrinsic
+
+    fert = TriMesh.from_file(SHARED / "fertility.off")
+    s1_fert = E.star1(fert).diagonal()
+    n_nonpos = int((s1_fert <= 0).sum())
+    print(f"fertility: {fert.n_faces} faces, genus {fert.genus}; {n_nonpos} entries of ⋆1 <= 0, "
+          f"{int((~is_delaunay(fert)).sum())} non-Delaunay edges")
+    assert n_nonpos > 0 and fert.genus == 4
+
+    H_fert = E.harmonic_basis(fert)  # circumcentric ⋆1, orthonormal
+    G_fert = H_fert.T @ (s1_fert[:, None] * H_fert)
+    dec_fert = E.hodge_decomposition(fert, np.random.default_rng(0).normal(size=fert.n_edges))
+    h = dec_fert.harmonic
+    curl_h = np.abs(E.d1(fert) @ h).max() / np.abs(h).max()
+    div_h = np.abs(E.d0(fert).T @ (s1_fert * h)).max() / (np.abs(s1_fert).max() * np.abs(h).max())
+    print(f"{H_fert.shape[1]} harmonic forms, ⋆1-orthonormal to "
+          f"{np.abs(G_fert - np.eye(len(G_fert))).max():.1e}; harmonic part: relative curl "
+          f"{curl_h:.1e}, relative divergence {div_h:.1e}")
+    assert H_fert.shape[1] == 2 * fert.genus
+    assert np.abs(G_fert - np.eye(len(G_fert))).max() < 1e-10
+    assert curl_h < 1e-10 and div_h < 1e-10
+
+# %% [markdown]
+# The face smoothest 4-field with DEC weights is refused, with the remedy; the flips give a
+# mesh of the same surface (total area and every angle defect unchanged) on which every edge
+# is Delaunay, and its smoothest 4-field, read back on the input faces (sampled at their
+# centroids, located through the flips), has singularities whose indices sum to χ
+# (Poincaré–Hopf).
+
+# %%
+if DEMO and have("fertility.off", section="§10 intrinsic Delaunay on fertility.off"):
+    try:
+        face.smoothest_field(fert, 4)
+        refused = False
+    except face.ConnectionError_ as exc:
+        refused = True
+        print("refused:", str(exc)[:160], "...")
+    assert refused
+
+    idt, rec = intrinsic_delaunay(fert)
+    s1_idt = E.star1(idt).diagonal()
+    d_area = abs(idt.face_areas.sum() - fert.face_areas.sum()) / fert.face_areas.sum()
+    d_defect = np.abs(idt.angle_defects - fert.angle_defects).max()
+    print(f"{rec.n_flips} flips in {rec.n_rounds} rounds, {len(rec.refused)} refused; "
+          f"min ⋆1 = {s1_idt.min():.2e}; area changed by {d_area:.1e} (relative), "
+          f"angle defects by {d_defect:.1e} rad")
+    assert rec.n_flips > 0 and is_delaunay(idt).all()
+    assert d_area < 1e-12 and d_defect < 1e-10
+
+    w4, lam4, _, _ = smoothest_field_intrinsic(fert, 4)
+    k4 = face.index_numerators(fert, face.from_power(fert, w4, 4, unit=True), 4)
+    print(f"λ = {lam4:.4g}; {np.count_nonzero(k4)} singular vertices, index sum "
+          f"{k4.sum() / 4:g} = χ = {fert.euler_characteristic}")
+    assert k4.sum() == 4 * fert.euler_characteristic
+
+# %% [markdown]
+# Why this is the right remedy: on unit spheres whose vertices are jittered tangentially
+# (0.3 × the local edge length, about 6 % of the edges non-Delaunay) the smoothest 1-field
+# eigenvalue tends to its limit 1 at $O(h^2)$ on the intrinsic Delaunay mesh, while the
+# uniform weights stay off by a constant at every level.
+
+# %%
+if DEMO:
+    from refimpl.intrinsic import intrinsic_delaunay
+    from verification.checks.convergence import fit_rate
+    from verification.checks.findings import perturbed_sphere
+
+    hs_j, e_idt, e_uni = [], [], []
+    for level in (1, 2, 3, 4):
+        m0 = families.icosphere(level)
+        mj = TriMesh(perturbed_sphere(np.asarray(m0.V), np.asarray(m0.F), level), m0.F)
+        idt_j, rec_j = intrinsic_delaunay(mj)
+        lam_idt = face.smoothest_field(idt_j, 1, return_all=True)[1][0]
+        lam_uni = face.smoothest_field(mj, 1, weights="uniform", return_all=True)[1][0]
+        hs_j.append(mj.mean_edge_length)
+        e_idt.append(abs(lam_idt - 1.0))
+        e_uni.append(abs(lam_uni - 1.0))
+        print(f"level {level}: {mj.n_faces:6d} faces, {rec_j.n_flips:5d} flips, "
+              f"|λ − 1|: intrinsic Delaunay {e_idt[-1]:.2e}, uniform weights {e_uni[-1]:.2e}")
+    rate_idt = fit_rate(np.array(hs_j), np.array(e_idt))[0]
+    rate_uni = fit_rate(np.array(hs_j), np.array(e_uni))[0]
+    print(f"rates: intrinsic Delaunay {rate_idt:.2f} (theory 2), uniform weights {rate_uni:.2f}")
+    assert abs(rate_idt - 2) < 0.15 and abs(rate_uni) < 0.5
+    from refimpl import plotting
+
+    plotting.convergence_plot(np.array(hs_j), {"|λ − 1|, intrinsic Delaunay (DEC weights)": (e_idt, 2)},
+                              "02_intrinsic_convergence.png",
+                              title="Smoothest 1-field on jittered spheres", ylabel="|λ − 1|")
