@@ -136,13 +136,12 @@ class ExerciseImplementation(Implementation):
     name = STUDENT
 
     def __init__(self, student: Implementation, operators):
-        from .adapters.dec import _RefimplDEC
         from .adapters.refimpl_adapter import RefimplAdapter
 
         self.student = student
         self.operators = frozenset(operators)
         self.ref = RefimplAdapter()
-        self.ref_dec = _RefimplDEC(self.ref)
+        self.ref_dec = self.ref  # the refimpl adapter serves the DEC operators itself
         self.provides = frozenset(self.ref.provides) | frozenset(DEC_OPERATORS)
         self.description = f"student for {', '.join(sorted(self.operators))}, refimpl otherwise"
 
