@@ -728,8 +728,9 @@ def eq_card(mk: Marker, ch: Chapter, lines: list[int], next_code: int | None, li
     for note in mk.fields.get("note", []):
         rows.append(f'<div class="rb-row rb-note"><span class="rb-key">note</span> {html.escape(note)}</div>')
     for img in mk.items("image"):
-        rows.append(f'<div class="rb-row"><span class="rb-key">image</span> <a href="{ch.name}/{html.escape(img)}">'
-                    f'<code>{html.escape(img)}</code></a> (below)</div>')
+        # named, not linked: the page stores each picture under its cell's name
+        rows.append(f'<div class="rb-row"><span class="rb-key">image</span> '
+                    f'<code>{html.escape(img)}</code> (below)</div>')
     title = "Eq." if mk.kind == "eq" else "Fig."
     label = (f'{title} {mk.number} of the notes' if mk.kind == "eq"
              else f"The analogue of the notes' Fig. {mk.number}")
