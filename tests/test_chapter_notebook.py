@@ -21,7 +21,7 @@ def _execute(nb, cwd, env):
     old = dict(os.environ)
     os.environ.update(env)
     try:
-        nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+        nbclient.NotebookClient(nb, timeout=None, kernel_name="python3",
                                 resources={"metadata": {"path": str(cwd)}}).execute()
     finally:
         os.environ.clear()

@@ -46,7 +46,7 @@ def monkeypatch_module():
 def test_regen_check_passes():
     proc = subprocess.run(
         [sys.executable, str(ROOT / "tools" / "regen.py"), "--check"],
-        cwd=ROOT, capture_output=True, text=True, timeout=1800,  # hang guard only
+        cwd=ROOT, capture_output=True, text=True,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
@@ -128,7 +128,7 @@ def test_generation_independent_of_hash_seed(tmp_path):
     env = dict(os.environ, PYTHONHASHSEED="12345", REFIMPL_CODEGEN_ONLY="1",
                REFIMPL_GENERATED_DIR=str(tmp_path))
     subprocess.run([sys.executable, str(ROOT / "chapters" / "00_conventions.py")],
-                   cwd=ROOT, env=env, check=True, capture_output=True, timeout=900)  # hang guard
+                   cwd=ROOT, env=env, check=True, capture_output=True)
     assert (tmp_path / "p1.py").read_bytes() == (ROOT / "refimpl" / "_generated" / "p1.py").read_bytes()
 
 

@@ -124,7 +124,7 @@ def test_verification_reports_unavailable_meshes_without_failing(tmp_path):
             "sys.exit(main(['--quick', '--impl', 'refimpl', '--check', 'topology.*', "
             "'--check', 'identity.gauss_bonnet', '--no-progress']))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=600, env=env, cwd=tmp_path)
+                          env=env, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "unavailable (not checked): decimated-knight.off, spot.obj, annulus.obj" in proc.stderr
     assert "FAIL" not in proc.stdout

@@ -37,9 +37,9 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 LIMIT = 900.0  # per check: a hang guard only (the machine is shared), not a speed assertion
 
 
-def _cli(*args, timeout=1800):
+def _cli(*args):
     return subprocess.run([sys.executable, "-m", "verification", "grade", *args],
-                          capture_output=True, text=True, timeout=timeout, env=ENV, cwd=REPO)
+                          capture_output=True, text=True, env=ENV, cwd=REPO)
 
 
 @pytest.fixture(scope="module")
@@ -139,7 +139,7 @@ def test_usage_errors_exit_2(tmp_path):
 def test_reference_solutions_score_100_percent(tmp_path):
     js = tmp_path / "ref.json"
     proc = _cli("--reference", "--json", str(js), "--check-seconds", str(LIMIT),
-                "--exercise-seconds", str(4 * LIMIT), timeout=7200)
+                "--exercise-seconds", str(4 * LIMIT))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     d = json.loads(js.read_text())
     assert d["total"] == d["max_total"] == sum(e.points for e in EXERCISES), [

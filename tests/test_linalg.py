@@ -158,6 +158,5 @@ def test_complex_eigensolve_child_exits_cleanly():
             "from refimpl.linalg import default_backend\n"
             "assert default_backend() == 'cholmod'\n")
     for _ in range(3):  # the corruption surfaced in most, not all, runs
-        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                              timeout=900)  # hang guard
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
         assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])

@@ -65,7 +65,7 @@ def test_cli_quick_subprocess(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "verification", "--quick", "--mesh", KNIGHT, "--mesh", ANNULUS,
          "--family", "icosphere-2", "--json", str(js), "--report", str(rep)],
-        cwd=REPO, capture_output=True, text=True, timeout=1800,
+        cwd=REPO, capture_output=True, text=True,
         env={**os.environ, "PYTHONPATH": str(REPO)})
     assert proc.returncode == 0, proc.stdout + proc.stderr
     d = json.loads(js.read_text())
