@@ -629,7 +629,7 @@ if DEMO:
 
 # %% [markdown]
 # And on the shared corpus, by the sampling count of
-# `refimpl.face.harmonic_dimension` (random fields projected twice onto the
+# `refimpl.face.measured_harmonic_dimension` (random fields projected twice onto the
 # harmonic space; eigenvalues of their Gram matrix above `1e-10` × the sample
 # energy — the gap to the next one is 10+ orders of magnitude):
 
@@ -646,12 +646,12 @@ if DEMO:
         m = TriMesh.from_file(MESHES / name, **kw)
         found = []
         for bc_ in ("tangential", "normal"):
-            d_, ev_ = face.harmonic_dimension(m, bc_)
+            d_, ev_ = face.measured_harmonic_dimension(m, bc_)
             found.append((d_, ev_))
         gap = found[0][1][found[0][0]] / found[0][1][found[0][0] - 1] if found[0][0] else 0.0
-        print(f"{name:20s} {m.genus:2d} {m.n_boundary_loops:2d} {face.expected_harmonic_dimension(m):8d}"
+        print(f"{name:20s} {m.genus:2d} {m.n_boundary_loops:2d} {face.harmonic_dimension(m):8d}"
               f" {found[0][0]:10d} {found[1][0]:7d} {gap:9.1e}")
-        assert found[0][0] == found[1][0] == face.expected_harmonic_dimension(m), name
+        assert found[0][0] == found[1][0] == face.harmonic_dimension(m), name
         assert gap < 1e-8, name    # the harmonic space is separated from the rest by many decades
 
 # %% [markdown]

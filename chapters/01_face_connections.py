@@ -476,7 +476,7 @@ if DEMO:
         try:
             face.dual_edge_weights(m)
             return "dec"
-        except face.ConnectionError_:
+        except face.FaceConnectionError:
             return "uniform"
 
     print(f"{'mesh':22s} {'g':>2s} {'chi':>4s} {'weights':>8s} " + " ".join(f"{'n=' + str(n):>8s}" for n in (1, 2, 4, 6))

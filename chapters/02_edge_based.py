@@ -1069,7 +1069,7 @@ if DEMO and have("fertility.off", section="§10 intrinsic Delaunay on fertility.
     try:
         face.smoothest_field(fert, 4)
         refused = False
-    except face.ConnectionError_ as exc:
+    except face.FaceConnectionError as exc:
         refused = True
         print("refused:", str(exc)[:160], "...")
     assert refused

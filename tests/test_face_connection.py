@@ -69,7 +69,7 @@ def test_constant_adjustment_rotates_by_that_angle(bumpy):
     u = face.tangent_projection(m, np.ones((m.n_faces, 3)))
     assert np.allclose(face.transport(m, u, adjustment=phi),
                        face.transport(m, u) * np.exp(1j * phi), atol=1e-14)
-    with pytest.raises(face.ConnectionError_):
+    with pytest.raises(face.FaceConnectionError):
         face.transport(m, u, adjustment=phi[:-1])
 
 
@@ -80,7 +80,7 @@ def test_transport_along_path_matches_edge_transport(bumpy):
     z = face.transport_path(m, loop, 1.0 + 0j)
     # once around vertex 0 (CCW): turned by the angle defect
     assert abs(face.wrap_angle(np.angle(z[-1]) - m.angle_defects[0])) < 1e-13
-    with pytest.raises(face.ConnectionError_):
+    with pytest.raises(face.FaceConnectionError):
         face.transport_path(m, [ring[0], ring[0]], 1.0)
 
 

@@ -157,7 +157,7 @@ def test_smoothest_field_is_parallel_on_a_flat_torus_like_case():
     m = families.icosphere(2)
     A = face.nfield_energy(m, 0)
     assert np.abs(A @ np.ones(m.n_faces)).max() < 1e-12
-    with pytest.raises(face.ConnectionError_):
+    with pytest.raises(face.FaceConnectionError):
         # a sliver-folded hinge is not Delaunay: the DEC weight is undefined
         V = np.array([[0.0, 0, 0], [1, 0, 0], [0.5, 0.05, 0], [0.5, -0.05, 0]])
         face.dual_edge_weights(TriMesh(V, np.array([[0, 1, 2], [1, 0, 3]])))

@@ -38,7 +38,7 @@ def _fit(h, err):
 def test_harmonic_dimension_closed_shared_meshes(shared_meshes, name, genus):
     m = TriMesh.from_file(shared_meshes / name)
     assert m.genus == genus and m.n_boundary_loops == 0
-    dim, ev = face.harmonic_dimension(m)
+    dim, ev = face.measured_harmonic_dimension(m)
     assert dim == 2 * genus
     # a clean numerical gap: the 2g harmonic directions vs round-off
     assert ev[dim] < 1e-15 and (dim == 0 or ev[dim - 1] > 1e-7)
@@ -51,7 +51,7 @@ def test_harmonic_dimension_closed_shared_meshes(shared_meshes, name, genus):
 def test_harmonic_dimension_with_boundary(shared_meshes, name, kw, genus, loops, bc):
     m = TriMesh.from_file(shared_meshes / name, **kw)
     assert (m.genus, m.n_boundary_loops) == (genus, loops)
-    dim, ev = face.harmonic_dimension(m, bc)
+    dim, ev = face.measured_harmonic_dimension(m, bc)
     assert dim == 2 * genus + loops - 1
     assert ev[dim] < 1e-15 and (dim == 0 or ev[dim - 1] > 1e-7)
 
@@ -60,10 +60,10 @@ def test_harmonic_dimension_generated_families():
     cases = [(families.icosphere(3), 0), (families.delaunay_sphere(400, seed=1), 0),
              (families.torus(1.0, 0.35, 40, 16), 2), (families.genus2(0.12), 4)]
     for m, expect in cases:
-        assert face.harmonic_dimension(m)[0] == expect == 2 * m.genus
+        assert face.measured_harmonic_dimension(m)[0] == expect == 2 * m.genus
     for m, expect in ((families.flat_disk(8), 0), (families.annulus(0.5, 1.0, 6), 1)):
         for bc in face.BOUNDARY_CONDITIONS:
-            assert face.harmonic_dimension(m, bc)[0] == expect
+            assert face.measured_harmonic_dimension(m, bc)[0] == expect
 
 
 def test_decomposition_orthogonal_and_exact_on_closed_mesh(shared_meshes):

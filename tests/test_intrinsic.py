@@ -229,7 +229,7 @@ def test_one_form_transfer_accuracy_on_the_sphere():
 
 def test_circumcentric_operators_accept_the_intrinsic_mesh(shared_meshes):
     m = TriMesh.from_file(shared_meshes / "3holes.off")  # genus 3, 245 edges with ⋆1 ≤ 0
-    with pytest.raises(face.ConnectionError_, match="intrinsic_delaunay") as info:
+    with pytest.raises(face.FaceConnectionError, match="intrinsic_delaunay") as info:
         face.dual_edge_weights(m)
     assert "uniform" not in str(info.value)
     idt, rec = intrinsic_delaunay(m)
@@ -271,7 +271,7 @@ def test_circumcentric_operators_accept_the_intrinsic_mesh(shared_meshes):
 
 def test_smoothest_field_on_a_non_delaunay_mesh(shared_meshes):
     m = TriMesh.from_file(shared_meshes / "3holes.off")
-    with pytest.raises(face.ConnectionError_):
+    with pytest.raises(face.FaceConnectionError):
         face.smoothest_field(m, 4)
     w, lam, idt, rec = smoothest_field(m, 4)
     assert w.shape == (m.n_faces,) and np.all(np.abs(w) > 0)
@@ -357,7 +357,7 @@ def test_cyclic_quads_are_zero_to_rounding():
     assert np.abs(E.d0(m).T @ (s1 * dec.harmonic)).max() <= 1e-10
     with pytest.raises(E.IndefiniteHodgeStarError, match="0 negative, 512 zero to rounding"):
         E.delta2(m)
-    with pytest.raises(face.ConnectionError_, match="0 negative, 512 zero to rounding") as info:
+    with pytest.raises(face.FaceConnectionError, match="0 negative, 512 zero to rounding") as info:
         face.dual_edge_weights(m)
     assert "uniform" not in str(info.value) and "cocircular" in str(info.value)
 

@@ -309,7 +309,7 @@ def test_face_hodge_decomposition(name):
         # the harmonic space itself (L2 projector on the world layout)
         Ha = Fc.harmonic_basis(r.a, bc)
         Hb = Fc.harmonic_basis(r.b, bc)
-        assert len(Ha) == len(Hb) == Fc.expected_harmonic_dimension(r.a, bc)
+        assert len(Ha) == len(Hb) == Fc.harmonic_dimension(r.a, bc)
         if len(Ha):
             w = np.repeat(np.asarray(r.a.face_areas), 3)
             Pa = projector(Ha.reshape(len(Ha), -1).T, w)

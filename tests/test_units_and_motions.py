@@ -256,11 +256,11 @@ def test_dec_weights_scale_free(name):
 
 @pytest.mark.parametrize("name", ["disk", "knight"])
 def test_non_delaunay_rejected_at_every_scale(name):
-    with pytest.raises(Fc.ConnectionError_) as info:
+    with pytest.raises(Fc.FaceConnectionError) as info:
         Fc.dual_edge_weights(base(name))
     want = str(info.value)
     for s in SCALES:
-        with pytest.raises(Fc.ConnectionError_) as info:
+        with pytest.raises(Fc.FaceConnectionError) as info:
             Fc.dual_edge_weights(scaled(name, s))
         assert str(info.value) == want  # the same count and the same first edge
 
@@ -273,15 +273,15 @@ def test_non_delaunay_rejected_at_every_scale(name):
 def test_dimensions_unchanged(name):
     a = base(name)
     bcs = [None] if a.n_boundary_loops == 0 else ["tangential", "normal"]
-    want_f = {bc: Fc.harmonic_dimension(a, bc)[0] for bc in bcs}
+    want_f = {bc: Fc.measured_harmonic_dimension(a, bc)[0] for bc in bcs}
     ebcs = ["tangential"] if a.n_boundary_loops == 0 else ["tangential", "normal"]
     want_e = {bc: E.harmonic_dimension(a, bc) for bc in ebcs}
     for bc in bcs:
-        assert want_f[bc] == Fc.expected_harmonic_dimension(a, bc)
+        assert want_f[bc] == Fc.harmonic_dimension(a, bc)
     for s in SCALES:
         m = scaled(name, s)
         for bc in bcs:
-            assert Fc.harmonic_dimension(m, bc)[0] == want_f[bc], (s, bc)
+            assert Fc.measured_harmonic_dimension(m, bc)[0] == want_f[bc], (s, bc)
         for bc in ebcs:
             assert E.harmonic_dimension(m, bc) == want_e[bc], (s, bc)
         assert E.cohomology_generators(m).shape == E.cohomology_generators(a).shape
@@ -504,9 +504,9 @@ def test_face_trivial_connection_scales(name, n):
     for norm in ("l2", "dec"):
         try:
             t = Fc.trivial_connection_solve(a, sing, n, norm=norm, check=False)
-        except Fc.ConnectionError_:  # "dec" needs a Delaunay mesh: refused at every scale
+        except Fc.FaceConnectionError:  # "dec" needs a Delaunay mesh: refused at every scale
             for s in SCALES:
-                with pytest.raises(Fc.ConnectionError_):
+                with pytest.raises(Fc.FaceConnectionError):
                     Fc.trivial_connection_solve(scaled(name, s), sing, n, norm=norm)
             continue
         for s in SCALES:

@@ -315,7 +315,7 @@ def _refimpl_face_weights(m):
     try:
         face.dual_edge_weights(m)
         return "dec"
-    except face.ConnectionError_:
+    except face.FaceConnectionError:
         return "uniform"
 
 

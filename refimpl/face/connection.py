@@ -46,7 +46,7 @@ from ..geometry import wrap_angle
 from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field, to_complex
 
 __all__ = [
-    "ConnectionError_",
+    "FaceConnectionError",
     "interior_edges",
     "dual_incidence",
     "vertex_incidence",
@@ -62,11 +62,10 @@ __all__ = [
 ]
 
 
-class ConnectionError_(FaceFieldError):
-    """Bad input to a connection routine (wrong length, a path that is not connected, ...).
-
-    (Named with a trailing underscore so it does not shadow the builtin ``ConnectionError``.)
-    """
+class FaceConnectionError(FaceFieldError):
+    """Bad input to a face (dual-graph) connection routine: connection angles of the wrong
+    length or non-finite, a face path whose consecutive faces are not adjacent, or a dual edge
+    whose circumcentric weight does not exist (:func:`refimpl.face.dual_edge_weights`)."""
 
 
 def interior_edges(mesh) -> np.ndarray:
@@ -141,10 +140,10 @@ def _check_dual(mesh, alpha, name):
     a = np.asarray(alpha, dtype=np.float64)
     nEi = len(interior_edges(mesh))
     if a.shape != (nEi,):
-        raise ConnectionError_(f"{name} must be one angle per dual (interior) edge, shape "
+        raise FaceConnectionError(f"{name} must be one angle per dual (interior) edge, shape "
                                f"({nEi},), got {a.shape}")
     if not np.isfinite(a).all():
-        raise ConnectionError_(f"{name} has non-finite entries")
+        raise FaceConnectionError(f"{name} has non-finite entries")
     return a
 
 
@@ -195,13 +194,13 @@ def transport_path(mesh, faces, z0: complex, *, adjustment=None) -> np.ndarray:
     ``faces``: (k,) int face indices; ``z0``: the complex vector in the frame of ``faces[0]``.
     Returns (k,) complex128, the transported vector in the frame of each face of the path
     (Eq. 3 discretized: a product of the dual-edge rotations). Raises
-    :class:`ConnectionError_` if two consecutive faces are not adjacent.
+    :class:`FaceConnectionError` if two consecutive faces are not adjacent.
     """
     faces = np.asarray(faces, dtype=np.int64)
     if faces.ndim != 1 or len(faces) == 0:
-        raise ConnectionError_("faces must be a non-empty 1-d array")
+        raise FaceConnectionError("faces must be a non-empty 1-d array")
     if faces.min() < 0 or faces.max() >= mesh.n_faces:
-        raise ConnectionError_("face index out of range")
+        raise FaceConnectionError("face index out of range")
     rho = _connection(mesh, adjustment)
     ie = interior_edges(mesh)
     ef = np.asarray(mesh.edge_faces)[ie]
@@ -216,7 +215,7 @@ def transport_path(mesh, faces, z0: complex, *, adjustment=None) -> np.ndarray:
     bw = key[order][pb] == kbw
     if not np.all(fw | bw):
         bad = np.flatnonzero(~(fw | bw))
-        raise ConnectionError_(f"faces {faces[bad[0]]} and {faces[bad[0] + 1]} do not share an "
+        raise FaceConnectionError(f"faces {faces[bad[0]]} and {faces[bad[0] + 1]} do not share an "
                                "interior edge")
     step = np.where(fw, rho[order][pf], -rho[order][pb])
     return complex(z0) * np.exp(1j * np.concatenate([[0.0], np.cumsum(step)]))

@@ -58,7 +58,7 @@ __all__ = [
     "hodge_decomposition",
     "harmonic_basis",
     "harmonic_dimension",
-    "expected_harmonic_dimension",
+    "measured_harmonic_dimension",
     "unified_bases_leftover_dimension",
     "edge_components",
 ]
@@ -237,10 +237,12 @@ def hodge_decomposition(mesh, u, *, boundary: str | None = None,
     return HodgeDecomposer(mesh, boundary).decompose(u, tangent_tol=tangent_tol)
 
 
-def expected_harmonic_dimension(mesh, boundary: str | None = None) -> int:
-    """Topological dimension of the harmonic space: ``Σ_c 2 g_c`` over closed components plus
-    ``Σ_c (2 g_c + b_c − 1)`` over components with ``b_c ≥ 1`` boundary loops (either boundary
-    condition). ``boundary`` is accepted for symmetry and validated."""
+def harmonic_dimension(mesh, boundary: str | None = None) -> int:
+    """Dimension of the harmonic face fields from topology alone (notes Part I §4, errata E9):
+    ``Σ_c 2 g_c`` over closed components plus ``Σ_c (2 g_c + b_c − 1)`` over components with
+    ``b_c ≥ 1`` boundary loops, for either boundary condition — the same number as
+    :func:`refimpl.edge.harmonic_dimension`. ``boundary`` is validated and otherwise unused.
+    :func:`measured_harmonic_dimension` finds it numerically."""
     if boundary is not None and boundary not in BOUNDARY_CONDITIONS:
         raise BoundaryConditionError(f"unknown boundary condition {boundary!r}")
     chi = np.asarray(mesh.component_euler_characteristic)
@@ -264,17 +266,18 @@ def _harmonic_sample(mesh, boundary, n_samples, seed):
     return H, flat, energy
 
 
-def harmonic_dimension(mesh, boundary: str | None = None, *, n_extra: int = 4, seed: int = 0,
-                       rel_tol: float = 1e-10) -> tuple[int, np.ndarray]:
-    """Numerical dimension of the discrete harmonic space, found without using the answer.
+def measured_harmonic_dimension(mesh, boundary: str | None = None, *, n_extra: int = 4,
+                                seed: int = 0, rel_tol: float = 1e-10) -> tuple[int, np.ndarray]:
+    """Numerical dimension of the discrete harmonic space, found without using the answer
+    (:func:`harmonic_dimension` is the topological count it should equal).
 
-    Projects ``expected + n_extra`` random tangent fields onto the harmonic space (twice) and
+    Projects ``harmonic_dimension + n_extra`` random tangent fields onto the harmonic space (twice) and
     counts the eigenvalues of their Eq. 7 Gram matrix above ``rel_tol`` × the mean sample
     energy. The count saturates at the true dimension as long as it is below the sample size.
 
     Returns ``(dimension, eigenvalues / mean sample energy)`` (descending).
     """
-    k = expected_harmonic_dimension(mesh, boundary) + n_extra
+    k = harmonic_dimension(mesh, boundary) + n_extra
     _, flat, energy = _harmonic_sample(mesh, boundary, k, seed)
     ev = np.linalg.eigvalsh(flat @ flat.T)[::-1] / energy
     return int(np.sum(ev > rel_tol)), ev
@@ -294,7 +297,7 @@ def harmonic_basis(mesh, boundary: str | None = None, *, seed: int = 0,
         mesh with boundary). The basis is unique up to an orthogonal transform (the sampling is
         seeded, so the result is deterministic).
     """
-    k = expected_harmonic_dimension(mesh, boundary) + 4
+    k = harmonic_dimension(mesh, boundary) + 4
     H, flat, energy = _harmonic_sample(mesh, boundary, k, seed)
     w, Q = np.linalg.eigh(flat @ flat.T)
     w, Q = w[::-1], Q[:, ::-1]

@@ -43,7 +43,7 @@ import scipy.sparse as sps
 from ..geometry import star_rounding
 from ..linalg import (count_eigenvalues_below, diag_csr, shift_invert_operator,
                       smallest_eigenpairs)
-from .connection import (ConnectionError_, interior_edges,
+from .connection import (FaceConnectionError, interior_edges,
                          levi_civita_connection, vertex_incidence, wrap_angle)
 from .frames import FaceFieldError, FieldShapeError, _require_mesh, check_face_field, from_complex, to_complex
 
@@ -295,7 +295,7 @@ def dual_edge_weights(mesh) -> np.ndarray:
     2 / (cot α + cot β)`` (the inverse of the circumcentric primal ⋆1; ``|e*|`` is the distance
     between the two circumcentres on the unfolded hinge). ``Σ_e w_e |Δψ_e|²`` then approximates
     ``∫ |∇ψ|² dA`` for face values ``ψ`` sampled at circumcentres. Raises
-    :class:`ConnectionError_` when ``cot α + cot β ≤ 0`` (a non-Delaunay edge: the circumcentres
+    :class:`FaceConnectionError` when ``cot α + cot β ≤ 0`` (a non-Delaunay edge: the circumcentres
     are in the wrong order, the weight is negative and the energy indefinite) or is zero to
     rounding (a cyclic hinge: the two circumcentres coincide, the weight is infinite). The
     remedy is the intrinsic Delaunay triangulation of the same surface,
@@ -325,7 +325,7 @@ def dual_edge_weights(mesh) -> np.ndarray:
                     "weight is infinite in every triangulation of those vertices): the "
                     "face-based DEC energy is undefined there; the edge-based (refimpl.edge) or "
                     "vertex-based (refimpl.vertex) fields are defined.")
-        raise ConnectionError_(msg)
+        raise FaceConnectionError(msg)
     return 2.0 / s
 
 

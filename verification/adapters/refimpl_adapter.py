@@ -168,7 +168,7 @@ class RefimplAdapter(Implementation):
         try:
             self._refimpl.face.dual_edge_weights(m)
             return "dec"
-        except self._refimpl.face.ConnectionError_:
+        except self._refimpl.face.FaceConnectionError:
             return "uniform"
 
     def intrinsic_delaunay(self, V, F):
