@@ -880,10 +880,10 @@ if DEMO:
         area = m.face_areas.sum()
         for n in ns:
             s = prescribe(m, n)
-            free = vertex.trivial_connection(m, n, s, generators=False)
+            free = vertex.trivial_connection(m, s, n, generators=False)
             A0, M0 = _adjusted_operators(m, n, free.xi)
             u0, lam0 = smoothest_field_operators(A0, M0, area)
-            tc = vertex.trivial_connection(m, n, s)
+            tc = vertex.trivial_connection(m, s, n)
             u = vertex.design(m, n, singularities=s)
             tot = sum(vertex.singularity_index(m, u, n), Fraction(0))
             print(f"{name:14s} {(2 - m.euler_characteristic) // 2:2d} {n:2d} {len(s):5d} | "

@@ -38,7 +38,8 @@ from .linalg import sparse_lu, spd_factor
 
 __all__ = ["edge_vertex_incidence", "face_edge_incidence", "bfs_spanning_forest", "min_id_graph", "min_id_spanning_forest", "tree_cycles",
            "tree_transport", "closest_lattice", "least_norm_adjustment", "SingularityError",
-           "IndexSumError", "UnrepresentableSingularityError", "TrivialConnection"]
+           "IndexSumError", "UnrepresentableSingularityError", "TrivialConnection",
+           "check_singularities_first"]
 
 
 class SingularityError(ValueError):
@@ -116,6 +117,19 @@ class TrivialConnection:
     def max_n_phi(self) -> float:
         """The face design's name for :attr:`max_abs` (``max |n φ|``)."""
         return self.max_abs
+
+
+def check_singularities_first(signature: str, singularities, n) -> None:
+    """Refuse a trivial-connection call with ``n`` before the singularities.
+
+    Every trivial-connection entry point takes ``(mesh, singularities, n)``. A call in the other
+    order (an int where the dict belongs, or a dict as ``n``) is a ``TypeError`` naming
+    ``signature``, so that it can never be read as some other valid request."""
+    if (isinstance(singularities, (int, np.integer)) and not isinstance(singularities, bool)
+            or isinstance(n, dict)):
+        raise TypeError(f"the signature is {signature}: the singularities dict comes before n "
+                        f"(got {type(singularities).__name__} for singularities and "
+                        f"{type(n).__name__} for n)")
 
 
 def _index_dtype(n: int):

@@ -734,8 +734,8 @@ def test_vertex_design_singularities(name, n):
     assert_close(ub, ph * za, 1e-8, f"n={n} design")
     assert np.array_equal(Vx.singularity_index(r.b, ub, n),
                           Vx.singularity_index(r.a, ua, n)[r.pf])
-    ta = Vx.trivial_connection(r.a, n, sing)
-    tb = Vx.trivial_connection(r.b, n, sing_b)
+    ta = Vx.trivial_connection(r.a, sing, n)
+    tb = Vx.trivial_connection(r.b, sing_b, n)
     assert_close(tb.xi, r.form(ta.xi), 1e-9, f"n={n} ξ")
 
 

@@ -466,13 +466,13 @@ def test_vertex_design_singularities_scale(name, n):
             with pytest.raises(Vx.UnrepresentableSingularityError):
                 Vx.design(scaled(name, s), n, singularities=sing)
         return
-    xi = Vx.trivial_connection(a, n, sing).xi
+    xi = Vx.trivial_connection(a, sing, n).xi
     idx = Vx.singularity_index(a, u, n)
     for s in SCALES:
         m = scaled(name, s)
         us = Vx.design(m, n, singularities=sing)
         assert_close(us, u, 1e-9, f"design s={s:g}")
-        assert_close(Vx.trivial_connection(m, n, sing).xi, xi, 1e-9, f"xi s={s:g}", scale=np.pi)
+        assert_close(Vx.trivial_connection(m, sing, n).xi, xi, 1e-9, f"xi s={s:g}", scale=np.pi)
         assert np.array_equal(Vx.singularity_index(m, us, n), idx)
 
 

@@ -71,7 +71,7 @@ def test_homology_generators_are_independent_closed_loops(name, make, k):
 def test_trivial_connection_has_trivial_holonomy_on_the_torus(torus, n):
     m = torus
     s = _singularities(m, n)
-    tc = vertex.trivial_connection(m, n, s)
+    tc = vertex.trivial_connection(m, s, n)
     Z = vertex.homology_generators(m).cycles
     phase = n * vertex.edge_transport(m) + tc.xi
     hol = Z.T @ phase / (2 * np.pi)  # recomputed here from the loops
@@ -85,7 +85,7 @@ def test_trivial_connection_has_trivial_holonomy_on_the_torus(torus, n):
     np.testing.assert_allclose(d1 @ tc.xi + n * vertex.face_curvature(m), 2 * np.pi * n * idx,
                                atol=1e-10)
     # without the generator rows the handle holonomy is not trivial on this configuration
-    free = vertex.trivial_connection(m, n, s, generators=False)
+    free = vertex.trivial_connection(m, s, n, generators=False)
     assert np.abs(free.holonomy).max() > 0.3
     assert tc.norm_sq >= free.norm_sq - 1e-9
 
@@ -96,7 +96,7 @@ def test_generator_targets_minimize_the_norm():
     m = families.torus(1.0, 0.4, 16, 8)
     n = 2
     s = _singularities(m, n)
-    tc = vertex.trivial_connection(m, n, s)
+    tc = vertex.trivial_connection(m, s, n)
     Z = vertex.homology_generators(m).cycles.toarray()
     d1 = sp.csr_matrix((m.face_edge_signs.ravel().astype(float),
                         (np.repeat(np.arange(m.n_faces), 3), m.face_edges.ravel())),
@@ -128,7 +128,7 @@ def test_torus_family_exact_indices_and_parallel_field(n, r):
     assert sum(vertex.singularity_index(m, u, n), Fraction(0)) == 0  # Poincaré–Hopf, χ = 0
     # the field is the parallel section of the adjusted connection: in the kernel of its
     # Bochner Laplacian to round-off relative to the operator's scale
-    xi = vertex.connection_adjustment(m, n, s)
+    xi = vertex.connection_adjustment(m, s, n)
     A, _ = _adjusted_operators(m, n, xi)
     assert np.abs(A @ u).max() <= 1e-11 * abs(A).max() * np.abs(u).max()
 
@@ -140,7 +140,7 @@ def test_without_generator_control_the_field_twists(torus):
     s = _singularities(m, n)
     area = m.face_areas.sum()
     for gens, positive in ((False, True), (True, False)):
-        A, M = _adjusted_operators(m, n, vertex.connection_adjustment(m, n, s, generators=gens))
+        A, M = _adjusted_operators(m, n, vertex.connection_adjustment(m, s, n, generators=gens))
         _, lam = smoothest_field_operators(A, M, area)
         assert (lam[0] * area > 1e-3) == positive, (gens, lam)
 
@@ -165,7 +165,7 @@ def test_fertility_cross_field_is_unrepresentable(shared_meshes):
     indices are impossible at this resolution and design says so, naming the edges."""
     m = TriMesh.from_file(shared_meshes / "fertility.off")
     s = _singularities(m, 4)
-    tc = vertex.trivial_connection(m, 4, s)
+    tc = vertex.trivial_connection(m, s, 4)
     with pytest.raises(vertex.UnrepresentableSingularityError) as e:
         vertex.design(m, 4, singularities=s)
     assert len(e.value.edges) and np.all(np.abs(tc.xi[e.value.edges]) >= np.pi)
@@ -177,7 +177,7 @@ def test_annulus_generator_around_the_hole():
     f1 = int(np.argmin(np.linalg.norm(c - [0.75, 0, 0], axis=1)))
     f2 = int(np.argmin(np.linalg.norm(c - [-0.75, 0, 0], axis=1)))
     s = {f1: Fraction(1, 2), f2: Fraction(1, 2)}  # with boundary the sum is free
-    tc = vertex.trivial_connection(m, 2, s)
+    tc = vertex.trivial_connection(m, s, 2)
     assert tc.generators.cycles.shape[1] == 1
     assert abs(tc.holonomy).max() < 1e-11
     u = vertex.design(m, 2, singularities=s)
@@ -318,7 +318,7 @@ def test_lattice_choice_small_and_large_k():
 def test_parallel_field_is_parallel_on_every_edge(torus):
     m, n = torus, 4
     s = _singularities(m, n)
-    xi = vertex.connection_adjustment(m, n, s)
+    xi = vertex.connection_adjustment(m, s, n)
     phase = n * vertex.edge_transport(m) + xi
     u = vertex.parallel_field(m, phase)
     E = m.edges

@@ -48,7 +48,8 @@ from fractions import Fraction
 import numpy as np
 
 from ..cycles import (IndexSumError, SingularityError, TrivialConnection,
-                      UnrepresentableSingularityError, least_norm_adjustment, tree_transport)
+                      UnrepresentableSingularityError, check_singularities_first,
+                      least_norm_adjustment, tree_transport)
 from .connection import dual_generators, dual_incidence, levi_civita_connection, vertex_incidence
 from .frames import from_complex
 from .rosy import check_symmetry, dual_edge_weights
@@ -119,6 +120,8 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     SingularityError, IndexSumError (closed mesh or component and Σ index ≠ χ),
     UnrepresentableSingularityError, ValueError (bad n / norm).
     """
+    check_singularities_first("trivial_connection_solve(mesh, singularities, n=1, *, "
+                              "generator_holonomy=None, norm='l2', check=True)", singularities, n)
     n = check_symmetry(n)
     if norm not in ("l2", "dec"):
         raise ValueError(f"norm must be 'l2' or 'dec', got {norm!r}")
@@ -185,5 +188,7 @@ def trivial_connection(mesh, singularities: dict, n: int = 1, **kw):
     canonical edge order, i.e. ``mesh.edges[refimpl.face.interior_edges(mesh)]``; oriented from
     ``edge_faces[e, 0]`` to ``edge_faces[e, 1]``), minimal in the ℓ2 norm by default.
     """
+    check_singularities_first("trivial_connection(mesh, singularities, n=1, **kw)",
+                              singularities, n)
     r = trivial_connection_solve(mesh, singularities, n, **kw)
     return r.field, r.adjustment

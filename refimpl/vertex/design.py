@@ -90,7 +90,7 @@ from scipy.sparse.csgraph import dijkstra
 from .. import linalg
 from .._generated import vertex_integrals as _vi
 from ..cycles import (IndexSumError, TrivialConnection, UnrepresentableSingularityError,
-                      bfs_spanning_forest, edge_vertex_incidence, face_edge_incidence,
+                      bfs_spanning_forest, check_singularities_first, edge_vertex_incidence, face_edge_incidence,
                       least_norm_adjustment, tree_cycles, tree_transport)
 from ..cycles import SingularityError as SingularitySpecError
 from ..cycles import closest_lattice as _closest_lattice  # noqa: F401  (the tests' name)
@@ -203,15 +203,17 @@ def homology_generators(mesh) -> HomologyGenerators:
     return HomologyGenerators(sps.csr_matrix(Z), gens, tree, cotree, roots)
 
 
-def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
+def trivial_connection(mesh, singularities, n: int = 1, *, generators: bool = True
                        ) -> TrivialConnection:
     """The least-ℓ2-norm adjustment ``ξ`` making ``n ρ + ξ`` a trivial connection with the
     prescribed singularities (module docstring; Crane, Desbrun, Schröder 2010).
 
     Parameters
     ----------
-    mesh : TriMesh ; n : int ≥ 1
+    mesh : TriMesh
     singularities : dict {face: index} or {face: (index, angle)} (angles are ignored here).
+    n : int ≥ 1 (the order of :func:`refimpl.face.trivial_connection`: a call with ``n``
+        before the singularities is a ``TypeError``).
     generators : ``True`` (default) also makes the holonomy around every homology generator
         trivial (mod 2π); ``False`` reproduces the face-rows-only solution (for comparison).
 
@@ -220,6 +222,8 @@ def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
     SingularitySpecError (bad face / index), IndexSumError (Σ index ≠ χ on a closed
     component). Does *not* check ``|ξ| < π`` (see :func:`design`).
     """
+    check_singularities_first("trivial_connection(mesh, singularities, n=1, *, generators=True)",
+                              singularities, n)
     n = _check_n(n)
     if n < 1:
         raise ValueError("design needs n >= 1")
@@ -260,11 +264,14 @@ def trivial_connection(mesh, n: int, singularities, *, generators: bool = True
                              float(xi @ xi), free_sq, float(np.abs(xi).max(initial=0.0)))
 
 
-def connection_adjustment(mesh, n: int, singularities, *, generators: bool = True) -> np.ndarray:
-    """(nE,) float64 radians: ``trivial_connection(mesh, n, singularities).xi`` (module
+def connection_adjustment(mesh, singularities, n: int = 1, *, generators: bool = True
+                          ) -> np.ndarray:
+    """(nE,) float64 radians: ``trivial_connection(mesh, singularities, n).xi`` (module
     docstring). Raises :class:`IndexSumError` (a ``ValueError``) if a closed component's
     indices do not sum to its Euler characteristic."""
-    return trivial_connection(mesh, n, singularities, generators=generators).xi
+    check_singularities_first("connection_adjustment(mesh, singularities, n=1, *, "
+                              "generators=True)", singularities, n)
+    return trivial_connection(mesh, singularities, n, generators=generators).xi
 
 
 def parallel_field(mesh, phase) -> np.ndarray:
@@ -473,7 +480,7 @@ def design(mesh, n: int = 1, strokes=(), singularities=None, *, stroke_weight: f
             raise SingularitySpecError(
                 "singularity orientations cannot be combined with strokes (the strokes fix "
                 "the field's phase); give indices only, or drop the strokes", list(orient))
-        tc = trivial_connection(mesh, n, singularities)
+        tc = trivial_connection(mesh, singularities, n)
         xi = tc.xi
         phase = n * edge_transport(mesh) + xi
         u = parallel_field(mesh, phase)
