@@ -20,25 +20,11 @@ mesh (so including the one-off CSR structure), ``mass_matrix(mixed)``; libigl ``
 and ``massmatrix``. The load average at start and end is recorded: compare ratios only between
 runs on a similarly loaded machine.
 
-Memory note: numpy asks for transparent huge pages on large arrays (``madvise``); with the
-kernel's THP ``defrag`` set to ``madvise``, page faults on those arrays may stall in direct
-compaction when free memory is fragmented, which makes refimpl's rounds bimodal (observed:
-0.8 s or 1.3 s at level 8 on the shared 2-core machine). ``NUMPY_MADVISE_HUGEPAGE=0`` turns
-the request off (more, but cheap, 4 KiB faults; rounds then cluster). Both settings and the
-kernel's THP mode are recorded in the JSON; libigl is unaffected (plain malloc).
-
-Later diagnosis (2026-12-13, load 0.7-2.0): the slow refimpl rounds are slow in the Laplacian
-stage only (0.24 s fast vs 0.6-0.9 s slow at level 8, with ``TriMesh`` at 0.46-0.52 s in
-both), with no direct-compaction stall (``compact_stall`` in /proc/vmstat unchanged) and the
-same guest page-fault and THP-fault counts in both modes; calling the same stage again on the
-same mesh is fast. So the time goes to the first touch of freshly allocated memory (on this
-VM, presumably host-side faults for guest pages not backed yet), which only fewer or smaller
-fresh temporaries reduce. The ``/proc/vmstat`` counters are recorded (start and end) to tell
-the modes apart.
-
-The mixed mass is evaluated from the squared edge lengths and areas ``TriMesh`` caches
-(kernel ``mixed_voronoi_areas_from_lengths``, chapter 00): 0.119 s -> 0.066 s at level 8
-(best of 5, same process), with no second gather of the corner positions.
+Memory note: numpy asks for transparent huge pages on large arrays (``madvise``), and the first
+touch of freshly allocated memory can make single rounds slow on a virtual machine; the JSON
+records the THP settings (``NUMPY_MADVISE_HUGEPAGE``, the kernel's THP mode) and the
+``/proc/vmstat`` counters at start and end, so that bimodal rounds can be told apart. libigl is
+unaffected (plain malloc).
 """
 
 from __future__ import annotations

@@ -326,8 +326,10 @@ sp.Matrix(vor_int)
 # obtuse at corner k, $|t|/2$ to corner k and $|t|/4$ to each other corner.
 # libigl's `MASSMATRIX_TYPE_VORONOI` is this mixed area (see
 # `include/igl/massmatrix_intrinsic.cpp`: it tests `cos θ_k < 0` and switches),
-# so refimpl offers both `mass_matrix(mesh, "voronoi")` (pure circumcentric,
-# the DEC star) and `mass_matrix(mesh, "mixed")` (Meyer, equal to libigl's).
+# so refimpl offers both `mass_matrix(mesh, "circumcentric")` (pure
+# circumcentric, the DEC star) and `mass_matrix(mesh, "mixed")` (Meyer, equal to
+# libigl's), and uses the word "voronoi" for neither (the dual-area vocabulary
+# of `refimpl.geometry`; errata E52).
 # The switch is a rule rather than an integral; we still write it as a sympy
 # `Piecewise`, so that it is emitted, with the circumcentric branch, as one
 # kernel. Obtuseness at corner k is the sign of the corner dot product
@@ -542,7 +544,7 @@ KERNELS.append(
 # mixed rule is the sign of `d_k`. Feeding `mixed_rule` these pieces gives the
 # mixed area of Meyer et al. (2003) from the cached squared lengths and areas,
 # with no second gather of corner positions (`refimpl.scalar` uses these two
-# kernels for `"voronoi"` and `"mixed"`). We check the pieces on the (a, b)
+# kernels for `"circumcentric"` and `"mixed"`). We check the pieces on the (a, b)
 # parametrization: the length form of `d_k` equals the corner dot product of
 # §5 and the length form of each cell equals the circumcentric integral, so the
 # rule, applied to equal arguments, gives equal areas.

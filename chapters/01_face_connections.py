@@ -429,7 +429,7 @@ if DEMO:
 #   modulo $2\pi /n$,
 #
 # and take the smallest such $\varphi$. refimpl minimizes the plain ℓ2 norm `Σ φ_e²`
-# of Crane et al. 2010 (optionally `Σ φ_e²/w_e`, `norm="dec"`), which is one
+# of Crane et al. 2010 (optionally `Σ φ_e²/w_e`, `norm="circumcentric"`), which is one
 # sparse solve with `A Aᵀ` for the stacked constraints $A$. The constraint
 # kernel consists exactly of the exact dual 1-forms, so the minimizer is
 # co-closed ($D^\top \varphi  = 0$, a test checks it). On a closed mesh the vertex rows
@@ -475,11 +475,11 @@ if DEMO:
     def weights_for(m):
         try:
             face.dual_edge_weights(m)
-            return "dec"
+            return "circumcentric"
         except face.FaceConnectionError:
             return "uniform"
 
-    print(f"{'mesh':22s} {'g':>2s} {'chi':>4s} {'weights':>8s} " + " ".join(f"{'n=' + str(n):>8s}" for n in (1, 2, 4, 6))
+    print(f"{'mesh':22s} {'g':>2s} {'chi':>4s} {'weights':>13s} " + " ".join(f"{'n=' + str(n):>8s}" for n in (1, 2, 4, 6))
           + f" {'trivial':>8s}")
     PH = {}
     for name, g in closed:
@@ -500,7 +500,7 @@ if DEMO:
         assert {int(v): x for v, x in enumerate(face.singularity_index(m, ft, 4)) if x != 0} == s
         sums.append(sum(face.singularity_index(m, ft, 4), Fraction(0)))
         PH[name] = sums
-        print(f"{name:22s} {g:2d} {chi:4d} {w:>8s} " + " ".join(f"{str(x):>8s}" for x in sums))
+        print(f"{name:22s} {g:2d} {chi:4d} {w:>13s} " + " ".join(f"{str(x):>8s}" for x in sums))
         assert all(x == chi for x in sums)
 
 # %% [markdown]

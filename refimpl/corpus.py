@@ -32,6 +32,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .mesh import TriMesh
+
 __all__ = ["MESHES", "MeshInfo", "MeshUnavailable", "cache_dir", "directory", "fetch", "find",
            "load", "load_options_for", "require", "search_path", "sha256_of", "url"]
 
@@ -257,8 +259,6 @@ def load_options_for(path: str | os.PathLike) -> dict:
 def load(name: str, **options):
     """``TriMesh.from_file`` of corpus mesh ``name`` with its manifest load options (raises
     :class:`MeshUnavailable` if it is not present; see :func:`require`)."""
-    from .mesh import TriMesh
-
     opts = dict(_info(name).load_options)
     opts.update(options)
     return TriMesh.from_file(require(name), **opts)

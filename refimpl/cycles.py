@@ -92,7 +92,7 @@ class TrivialConnection:
         where this is ``< π``.
     angles, field : face fields only — (nF,) radians of the transported representative in the
         face frames and (nF, 3) unit world vectors (None for vertex fields).
-    norm : ``"l2"`` or ``"dec"`` (face fields; the vertex design minimizes ℓ2).
+    norm : ``"l2"`` or ``"circumcentric"`` (face fields; the vertex design minimizes ℓ2).
     generator_holonomy : face fields only — (k,) radians, ``Zᵀ(ρ + φ)`` unwrapped.
     """
 

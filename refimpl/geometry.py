@@ -8,6 +8,21 @@ route. Units: lengths in the units of ``V``, areas in those units squared, angle
 Per-corner arrays are (nF, 3): entry ``[f, k]`` belongs to corner ``k`` of face ``f``. Per
 local-edge arrays are (nF, 3) too: entry ``[f, k]`` belongs to the edge opposite corner ``k``
 (see :mod:`refimpl.topology`).
+
+Dual-area vocabulary (one name each, in every part of refimpl):
+
+* ``circumcentric`` — the signed dual cells of the circumcentres (DEC, notes Part II §3.1):
+  :func:`circumcentric_areas` / ``TriMesh.circumcentric_areas`` ``= Σ |e|² cot θ / 8``, the
+  vertex mass ``mass_matrix(mesh, "circumcentric")``, ``refimpl.edge.star0(mesh,
+  "circumcentric")`` and the star ``⋆1 = (cot α + cot β)/2``, the face dual-edge weights
+  ``|e|/|e*|`` (``weights="circumcentric"`` of ``refimpl.face.smoothest_field``, the trivial
+  connection's ``norm="circumcentric"``). Negative near obtuse triangles (non-Delaunay edges).
+* ``mixed`` — Meyer et al. 2003, circumcentric on non-obtuse faces and ``|t|/2, |t|/4, |t|/4``
+  on obtuse ones, always positive: ``mass_matrix(mesh, "mixed")``. This is what libigl calls
+  ``MASSMATRIX_TYPE_VORONOI`` and gpytoolbox ``type="voronoi"``; refimpl does not use the word
+  "voronoi" for either (errata E52), except in the verification protocol's operator name
+  ``mass_matrix[voronoi]``, which is the signed circumcentric one.
+* ``barycentric`` — a third of each incident face (:func:`barycentric_areas`).
 """
 
 from __future__ import annotations
@@ -39,7 +54,7 @@ __all__ = [
     "face_layouts_from_lengths",
     "vertex_normals",
     "barycentric_areas",
-    "voronoi_areas",
+    "circumcentric_areas",
     "angle_defects",
     "face_frames",
     "vertex_frames",
@@ -277,7 +292,7 @@ def barycentric_areas(F: np.ndarray, areas: np.ndarray, n_vertices: int) -> np.n
     return np.bincount(F.ravel(), weights=np.repeat(areas / 3.0, 3), minlength=n_vertices)
 
 
-def voronoi_areas(F: np.ndarray, l2: np.ndarray, cot: np.ndarray, n_vertices: int):
+def circumcentric_areas(F: np.ndarray, l2: np.ndarray, cot: np.ndarray, n_vertices: int):
     """(nV,): signed circumcentric dual areas, sum over faces of (|e|^2 cot(opposite))/8 for the
     two face edges at the vertex. Equals the Voronoi cell area on Delaunay meshes and can be
     negative near obtuse triangles; it is the diagonal DEC Hodge star on 0-forms."""

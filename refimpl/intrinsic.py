@@ -55,11 +55,14 @@ on the faces the flips did not touch); ``tests/test_intrinsic.py`` measures thei
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import geometry as G
+from .face.rosy import smoothest_field as face_smoothest
+from .mesh import TriMesh
 
 __all__ = ["FlipRecord", "intrinsic_delaunay", "is_delaunay", "delaunay_defect",
            "locate", "face_field_to_input", "one_form_to_input", "smoothest_field"]
@@ -208,10 +211,6 @@ def intrinsic_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL):
     Bobenko–Springborn's discrete Laplace–Beltrami operator of the input surface, whose
     weights are nonnegative.
     """
-    import time
-
-    from .mesh import TriMesh
-
     t0 = time.perf_counter()
     F = np.array(mesh.F, dtype=np.int64)
     L = _corner_lengths(mesh).astype(np.float64)
@@ -491,15 +490,13 @@ def smoothest_field(mesh, n: int = 1, **kwargs):
     """The smoothest face n-direction field of ``mesh`` with DEC weights, computed on its
     intrinsic Delaunay triangulation (where the weights ``|e|/|e*|`` exist) and read back on
     ``mesh`` (:func:`face_field_to_input`). The remedy for non-Delaunay meshes, where
-    :func:`refimpl.face.smoothest_field` with ``weights="dec"`` refuses.
+    :func:`refimpl.face.smoothest_field` with ``weights="circumcentric"`` refuses.
 
     Returns ``(w_input, eigenvalue, idt, record)``: ``w_input`` (nF,) complex power field in the
     face frames of ``mesh`` (``refimpl.face.from_power(mesh, w_input, n, unit=True)`` gives unit
     world vectors on an embedded mesh), the smallest eigenvalue (1/length², Knöppel et al.
     2013; tends to n on the unit sphere), the intrinsic mesh and the flip record.
     """
-    from .face import smoothest_field as face_smoothest
-
     idt, record = intrinsic_delaunay(mesh)
-    W, lam = face_smoothest(idt, n, weights="dec", k=1, return_all=True, **kwargs)
+    W, lam = face_smoothest(idt, n, weights="circumcentric", k=1, return_all=True, **kwargs)
     return face_field_to_input(mesh, record, W[:, 0], n), float(lam[0]), idt, record

@@ -22,6 +22,8 @@ import scipy.sparse as sps
 
 from . import geometry as G
 from . import topology as T
+from .errors import IntrinsicMeshError
+from .io import read_mesh
 from .validation import validate, validate_lengths
 
 __all__ = ["MetricMesh", "TriMesh", "IntrinsicTriMesh", "frozen"]
@@ -371,10 +373,10 @@ class MetricMesh(metaclass=ABCMeta):
         return G.barycentric_areas(self.F, self.face_areas, self.n_vertices)
 
     @_cached
-    def voronoi_areas(self) -> np.ndarray:
+    def circumcentric_areas(self) -> np.ndarray:
         """(nV,): signed circumcentric dual areas (DEC star0); negative possible if obtuse."""
-        return G.voronoi_areas(self.F, self.local_edge_lengths_squared, self.cotangents,
-                               self.n_vertices)
+        return G.circumcentric_areas(self.F, self.local_edge_lengths_squared, self.cotangents,
+                                     self.n_vertices)
 
     @_cached
     def angle_defects(self) -> np.ndarray:
@@ -440,8 +442,6 @@ class TriMesh(MetricMesh):
     @classmethod
     def from_file(cls, path: str | PathLike, **kwargs) -> "TriMesh":
         """Read OBJ, OFF, PLY or STL (see :func:`refimpl.io.read_mesh`) and validate."""
-        from .io import read_mesh
-
         V, F = read_mesh(path)
         return cls(V, F, **kwargs)
 
@@ -491,8 +491,6 @@ class _NeedsEmbedding:
     def __get__(self, instance, owner=None):
         if instance is None:
             return self
-        from .errors import IntrinsicMeshError
-
         raise IntrinsicMeshError(self.what)
 
 

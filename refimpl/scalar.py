@@ -26,7 +26,7 @@ from .topology import NEXT, PREV, vertex_csr_pattern
 __all__ = ["cotan_laplacian", "cotan_laplacian_fast", "mass_matrix", "vertex_pattern",
            "MASS_KINDS"]
 
-MASS_KINDS = ("galerkin", "barycentric", "voronoi", "mixed")
+MASS_KINDS = ("galerkin", "barycentric", "circumcentric", "mixed")
 
 
 
@@ -189,7 +189,8 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
     ----------
     mesh : TriMesh or duck-typed mesh with ``V``, ``F`` (and ``edges``,
         ``face_edges`` for ``"galerkin"``).
-    kind : {"galerkin", "barycentric", "voronoi", "mixed"}
+    kind : {"galerkin", "barycentric", "circumcentric", "mixed"} (the dual-area vocabulary of
+        :mod:`refimpl.geometry`)
         * ``"galerkin"``: the consistent P1 mass ``M_ij = ∫ φ_i φ_j dA``, per face
           ``|t|/12 · [[2,1,1],[1,2,1],[1,1,2]]`` (kernel ``p1_mass``); sparse with
           the Laplacian's pattern. This is the ``⟨⟨·,·⟩⟩`` of vertex functions that
@@ -197,7 +198,7 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
         * ``"barycentric"``: diagonal, ``a_i = Σ_{t ∋ i} |t|/3`` (the row sums of
           the Galerkin mass, kernel ``p1_lumped_mass``);
           ``igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_BARYCENTRIC)``.
-        * ``"voronoi"``: diagonal, signed circumcentric dual areas
+        * ``"circumcentric"``: diagonal, signed circumcentric dual areas
           ``Σ_t (|e_{k+1}|² cot θ_{k+1} + |e_{k+2}|² cot θ_{k+2}) / 8`` — the DEC
           Hodge star ``⋆0`` of notes Part II (kernel
           ``circumcentric_areas_from_lengths`` on the cached squared edge lengths
@@ -221,10 +222,15 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
     Raises
     ------
     ValueError
-        For a ``kind`` not in :data:`MASS_KINDS`.
+        For a ``kind`` not in :data:`MASS_KINDS` (``"voronoi"`` included: it names the signed
+        circumcentric areas in some libraries and Meyer's mixed ones in libigl, so the message
+        asks which).
     """
     if kind not in MASS_KINDS:
-        raise ValueError(f"unknown mass matrix kind {kind!r}; valid kinds: {', '.join(MASS_KINDS)}")
+        hint = (" ('voronoi' is ambiguous: 'circumcentric' for the signed dual areas, 'mixed' for "
+                "libigl's MASSMATRIX_TYPE_VORONOI)" if kind == "voronoi" else "")
+        raise ValueError(f"unknown mass matrix kind {kind!r}; valid kinds: "
+                         f"{', '.join(MASS_KINDS)}{hint}")
     if kind == "galerkin":
         P = _corners(mesh)
         return _assemble_symmetric(mesh, *_element_entries(len(P),
@@ -235,7 +241,7 @@ def mass_matrix(mesh, kind: str) -> sps.csr_matrix:
     else:
         # The dual areas are metric: evaluated on the mesh's cached squared lengths and areas
         # (no second gather of the corner positions; also covers intrinsic meshes).
-        kernel = {"voronoi": p1.circumcentric_areas_from_lengths,
+        kernel = {"circumcentric": p1.circumcentric_areas_from_lengths,
                   "mixed": p1.mixed_voronoi_areas_from_lengths}[kind]
         per_corner = kernel(*_metric(mesh))
     return diag_csr(np.bincount(F.ravel(), weights=per_corner.ravel(),

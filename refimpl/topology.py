@@ -29,6 +29,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 __all__ = [
+    "canonical_edges",
     "EdgeIncidence",
     "edge_incidence",
     "edge_incidence_fast",
@@ -152,6 +153,15 @@ def _sorted_halfedges(F: np.ndarray, vbits: int, method: str = "auto"):
         order = np.argsort(key, kind="stable")
         return order, key[order]
     raise ValueError(f"unknown sort method {method!r}")
+
+
+def canonical_edges(F: np.ndarray) -> np.ndarray:
+    """(nE, 2) int64: the canonical edges of the faces ``F`` (any (nF, 3) index array): the
+    distinct sorted vertex pairs ``(i, j)``, ``i < j``, in lexicographic order — the ``edges``
+    of :func:`edge_incidence`, for callers that hold only the faces."""
+    F = np.asarray(F, dtype=np.int64)
+    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
+    return np.unique(pairs, axis=0)
 
 
 def edge_incidence(F: np.ndarray, n_vertices: int, *, fast: bool = True,

@@ -105,7 +105,7 @@ def test_single_triangle_operators(face):
     np.testing.assert_allclose(mass_matrix(m, "galerkin").toarray(), M_RIGHT, atol=1e-16)
     np.testing.assert_allclose(mass_matrix(m, "barycentric").diagonal(), [1 / 6] * 3, atol=1e-16)
     # right angle at vertex 0: the circumcenter is the hypotenuse midpoint
-    for kind in ("voronoi", "mixed"):
+    for kind in ("circumcentric", "mixed"):
         np.testing.assert_allclose(mass_matrix(m, kind).diagonal(), [0.25, 0.125, 0.125], atol=1e-16)
 
 
@@ -116,13 +116,13 @@ def test_two_triangle_operators(faces):
     np.testing.assert_allclose(mass_matrix(m, "galerkin").toarray(), M_SQUARE, atol=1e-16)
     np.testing.assert_allclose(mass_matrix(m, "barycentric").diagonal(),
                                [1 / 6, 1 / 3, 1 / 3, 1 / 6], atol=1e-16)
-    np.testing.assert_allclose(mass_matrix(m, "voronoi").diagonal(), [0.25] * 4, atol=1e-16)
+    np.testing.assert_allclose(mass_matrix(m, "circumcentric").diagonal(), [0.25] * 4, atol=1e-16)
 
 
 def test_obtuse_triangle_voronoi_vs_mixed():
     m = _mesh(V_OBTUSE, [[0, 1, 2]])
     np.testing.assert_allclose(cotan_laplacian(m).toarray(), L_OBTUSE, atol=1e-15)
-    np.testing.assert_allclose(mass_matrix(m, "voronoi").diagonal(), [-1 / 16, -1 / 16, 5 / 8], atol=1e-16)
+    np.testing.assert_allclose(mass_matrix(m, "circumcentric").diagonal(), [-1 / 16, -1 / 16, 5 / 8], atol=1e-16)
     np.testing.assert_allclose(mass_matrix(m, "mixed").diagonal(), [1 / 8, 1 / 8, 1 / 4], atol=1e-16)
     np.testing.assert_allclose(
         igl.massmatrix(V_OBTUSE, np.array([[0, 1, 2]]), igl.MASSMATRIX_TYPE_VORONOI).diagonal(),

@@ -92,7 +92,7 @@ def test_spectrum_breaks_down_with_an_indefinite_star1():
     m = m.with_vertices(V / np.linalg.norm(V, axis=1, keepdims=True))
     s1 = E.star1(m).diagonal()
     assert (s1 < 0).any()
-    if (m.voronoi_areas <= 0).any():
+    if (m.circumcentric_areas <= 0).any():
         pytest.fail("perturbation too strong: ⋆0 must stay positive for this demonstration")
     M = E.hodge_laplacian_1(m).toarray()
     assert np.linalg.eigvalsh(M).min() > -1e-10 * np.abs(M).max()

@@ -87,7 +87,7 @@ def test_delta1_d0_is_star0_inverse_cotan_laplacian(bumpy):
     m = bumpy
     L = refimpl.cotan_laplacian(m)
     A = E.delta1(m) @ E.d0(m)
-    B = sps.diags(1.0 / np.asarray(m.voronoi_areas)) @ L
+    B = sps.diags(1.0 / np.asarray(m.circumcentric_areas)) @ L
     assert abs(A - B).max() <= 32 * EPS * abs(B).max()
 
 
@@ -132,7 +132,7 @@ def test_eq18_row_as_printed_vs_corrected(sphere3):
     c = rng.normal(size=m.n_edges)
     M = E.hodge_laplacian_1(m)
     area = np.asarray(m.face_areas)
-    s0 = np.asarray(m.voronoi_areas)
+    s0 = np.asarray(m.circumcentric_areas)
     s1 = E.star1(m).diagonal()
     circ = E.d1(m) @ c  # CCW circulation of every face
     ef = m.edge_faces

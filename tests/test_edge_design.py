@@ -45,7 +45,7 @@ def test_single_source_zero_mean_correction(sphere):
     s = np.zeros(m.n_vertices)
     s[0] = -1.0  # a source (δ = −div is negative there)
     D = E.design(m, s=s)
-    s0 = m.voronoi_areas
+    s0 = m.circumcentric_areas
     assert D.s_mean[0] == pytest.approx(-s0[0] / s0.sum(), rel=1e-12)
     assert np.abs(D.s_hat - (s - D.s_mean[0])).max() < 1e-15
     # the corrected data is attained exactly: δ c = ŝ and d c = 0 (curl-free)
@@ -58,7 +58,7 @@ def test_single_source_zero_mean_correction(sphere):
 
 def test_source_sink_pair_needs_no_correction_and_vortex(sphere):
     m = sphere
-    s0 = m.voronoi_areas
+    s0 = m.circumcentric_areas
     s = np.zeros(m.n_vertices)
     s[0], s[5] = -1.0 / s0[0], 1.0 / s0[5]  # balanced in the ⋆0-weighted sense
     r = np.zeros(m.n_faces)

@@ -222,7 +222,7 @@ def test_trivial_connection_dec_norm_differs_but_meets_constraints():
     m = families.icosphere(2)
     sing = {0: 1, 7: 1}
     a = face.trivial_connection_solve(m, sing, 1)
-    b = face.trivial_connection_solve(m, sing, 1, norm="dec")
+    b = face.trivial_connection_solve(m, sing, 1, norm="circumcentric")
     C = face.vertex_incidence(m)
     assert np.allclose(C @ a.adjustment, C @ b.adjustment, atol=1e-10)
     assert np.sum(a.adjustment ** 2) < np.sum(b.adjustment ** 2)

@@ -223,13 +223,13 @@ def test_trimesh_copies_the_callers_arrays():
     assert m.V[0, 0] == 0.0 and m.F[0].tolist() == [0, 1, 2]
 
 
-@pytest.mark.parametrize("kind", ["barycentric", "voronoi", "mixed"])
+@pytest.mark.parametrize("kind", ["barycentric", "circumcentric", "mixed"])
 def test_blocked_per_corner_kernels_equal_the_whole_array(kind, monkeypatch):
     from refimpl import scalar
     from refimpl._generated import p1
 
     m = families.delaunay_sphere(300, seed=3)  # irregular, with obtuse faces
-    kernel = {"barycentric": p1.p1_lumped_mass, "voronoi": p1.circumcentric_areas,
+    kernel = {"barycentric": p1.p1_lumped_mass, "circumcentric": p1.circumcentric_areas,
               "mixed": p1.mixed_voronoi_areas}[kind]
     whole = kernel(np.asarray(m.V)[np.asarray(m.F)])
     monkeypatch.setattr(scalar, "_BLOCK", 37)  # 596 faces: 16 full blocks and a partial one
@@ -238,7 +238,7 @@ def test_blocked_per_corner_kernels_equal_the_whole_array(kind, monkeypatch):
     if kind != "barycentric":
         # mass_matrix evaluates the dual areas from the cached metric instead: the same
         # areas, up to rounding, on every face (obtuse ones included)
-        whole_len = {"voronoi": p1.circumcentric_areas_from_lengths,
+        whole_len = {"circumcentric": p1.circumcentric_areas_from_lengths,
                      "mixed": p1.mixed_voronoi_areas_from_lengths}[kind](
             m.local_edge_lengths_squared, m.face_areas)
         np.testing.assert_allclose(whole_len, whole, rtol=0,

@@ -56,7 +56,7 @@ def test_tiny_torus_areas_angles_cotangents(t3):
     cot = np.array([[1, 0, 1]] * 9 + [[1, 1, 0]] * 9, dtype=float)
     np.testing.assert_allclose(t3.cotangents, cot, rtol=16 * EPS, atol=16 * EPS)
     np.testing.assert_allclose(t3.barycentric_areas, 1 / 9, rtol=8 * EPS)
-    np.testing.assert_allclose(t3.voronoi_areas, 1 / 9, rtol=8 * EPS)  # squares of side 1/3
+    np.testing.assert_allclose(t3.circumcentric_areas, 1 / 9, rtol=8 * EPS)  # squares of side 1/3
     np.testing.assert_allclose(t3.angle_defects, 0, atol=16 * EPS * 2 * np.pi)
 
 
@@ -78,7 +78,7 @@ def test_tiny_torus_scalar_operators(t3):
     i, j = t3.edges.T
     G[i, j] = G[j, i] = 1 / 108  # all 27 edges, diagonals included
     np.testing.assert_allclose(M, G, rtol=16 * EPS, atol=EPS / 108)
-    for kind in ("barycentric", "voronoi", "mixed"):
+    for kind in ("barycentric", "circumcentric", "mixed"):
         np.testing.assert_allclose(refimpl.mass_matrix(t3, kind).toarray(), np.eye(9) / 9,
                                    rtol=16 * EPS, atol=EPS / 9)
 
@@ -125,7 +125,7 @@ def test_from_lengths_matches_the_embedded_route():
     m = families.torus(1.0, 0.4, 24, 12)
     im = TriMesh.from_lengths(m.F, m.edge_lengths)
     for name in ("face_areas", "corner_angles", "cotangents", "barycentric_areas",
-                 "voronoi_areas", "angle_defects"):
+                 "circumcentric_areas", "angle_defects"):
         a, b = getattr(im, name), getattr(m, name)
         scale = max(np.abs(b).max(), 1.0 if name == "angle_defects" else 0.0)
         assert np.abs(a - b).max() <= 64 * EPS * scale, name

@@ -21,7 +21,7 @@ def test_right_triangle_literal():
     np.testing.assert_allclose(m.barycentric_areas, [1 / 3] * 3, atol=1e-15)
     # circumcentre is the hypotenuse midpoint (1, 0.5): Voronoi parts 1/2 at the right angle,
     # 1/4 at each acute corner ((|e|^2 cot)/8 sums)
-    np.testing.assert_allclose(m.voronoi_areas, [0.5, 0.25, 0.25], atol=1e-15)
+    np.testing.assert_allclose(m.circumcentric_areas, [0.5, 0.25, 0.25], atol=1e-15)
     # boundary convention: pi - angle
     np.testing.assert_allclose(m.angle_defects, np.pi - m.corner_angles[0], atol=1e-15)
     np.testing.assert_allclose(m.face_frames[0], [[1, 0, 0], [0, 1, 0]], atol=1e-15)
@@ -39,7 +39,7 @@ def test_identities(make):
     A = m.face_areas.sum()
     assert m.barycentric_areas.sum() == pytest.approx(A, rel=1e-14)
     # signed circumcentric cells tile each triangle exactly, even when some are negative
-    assert m.voronoi_areas.sum() == pytest.approx(A, rel=1e-13)
+    assert m.circumcentric_areas.sum() == pytest.approx(A, rel=1e-13)
     assert np.abs(m.corner_angles.sum(axis=1) - np.pi).max() < 1e-14 * np.pi
     assert m.angle_defects.sum() == pytest.approx(2 * np.pi * m.euler_characteristic,
                                                   abs=1e-12 * m.n_vertices)

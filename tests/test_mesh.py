@@ -142,7 +142,7 @@ def test_no_handed_out_array_can_be_made_writeable(name):
     paths = {p for p, _ in arrays}
     # the enumeration reaches what issue 13 found writable, and the rest
     expected = {"F", "edges", "face_edges", "face_areas", "local_edge_lengths_squared",
-                "edge_lengths", "corner_angles", "cotangents", "voronoi_areas",
+                "edge_lengths", "corner_angles", "cotangents", "circumcentric_areas",
                 "_incidence.twin_slots", "_incidence.reversed_by_edge",
                 "_incidence.face_edge_signs", "_incidence.faces", "_vertex_pattern[0]",
                 "one_ring_vertices", "vertex_map", "flipped_faces", "edge_faces"}

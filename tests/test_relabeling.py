@@ -16,14 +16,7 @@ and check that each operator gives the same answer up to that relabelling:
 * algorithms with choices (trees, phases, bases): the invariant content only — designed fields
   up to the global phase the API leaves free, harmonic bases through their projectors.
 
-Found by this file: ``face.harmonic_basis`` raised ValueError on meshes without harmonic
-fields (fixed in 46bcd04, not a numbering bug); the face trivial connection rounded each
-tree–cotree generator's holonomy target on its own, so the adjustment depended on the
-numbering and was not the least-norm one (genus 2, n = 1: ‖φ‖ 5.60 vs 11.15, both above the
-least norm 5.01; fixed separately); the vertex basis Ψ anchored its vertex→face transitions at
-corner 0, so on curved faces the interpolated field turned with the choice of ``F[f, 0]`` (up to
-0.051 rad on the jittered icosphere(2), 0.095 on the torus, 0.99 on decimated-knight; fixed by
-the corner-symmetric constant of ``refimpl.vertex.basis._transitions_1``). Legitimate numbering choices, compared modulo the choice: the global
+Legitimate numbering choices, compared modulo the choice: the global
 phase of smoothest fields, trivial connections and unoriented designs (fixed at vertex 0 or a
 root face), tree–cotree generators and cohomology bases (compared as spans), the per-element
 frames (compared through world vectors or the frame change).
@@ -235,7 +228,7 @@ def test_scalar_laplacian_and_masses(name):
     r = case(name)
     P = r.perm("vertex")
     assert_matrix(scalar.cotan_laplacian(r.b), scalar.cotan_laplacian(r.a), P, P, "cotan L")
-    for kind in ("galerkin", "barycentric", "voronoi", "mixed"):
+    for kind in ("galerkin", "barycentric", "circumcentric", "mixed"):
         assert_matrix(scalar.mass_matrix(r.b, kind), scalar.mass_matrix(r.a, kind), P, P,
                       f"mass {kind}")
 
@@ -367,7 +360,7 @@ def _rosy_weights(mesh):
     cot = np.asarray(mesh.cotangents)
     w = np.zeros(mesh.n_edges)
     np.add.at(w, np.asarray(mesh.face_edges).ravel(), cot.ravel())
-    return "dec" if (w[inner] > 0).all() else "uniform"
+    return "circumcentric" if (w[inner] > 0).all() else "uniform"
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -897,7 +890,7 @@ def test_vertex_to_world(name):
     assert np.abs(zb - z[r.pv] * r.vertex_gauge())[~folded].max() <= 1e-10
 
 
-@pytest.mark.parametrize("which, norm", [("torus", "l2"), ("annulus-delaunay", "dec"),
+@pytest.mark.parametrize("which, norm", [("torus", "l2"), ("annulus-delaunay", "circumcentric"),
                                          ("annulus-delaunay", "l2")])
 def test_face_trivial_connection_is_least_norm(which, norm):
     """The generator targets are the least-norm choice among all lattice points: brute force
@@ -921,7 +914,7 @@ def test_face_trivial_connection_is_least_norm(which, norm):
     Z = Fc.dual_generators(m).cycles.toarray()
     base = -Z.T @ Fc.levi_civita_connection(m)
     A = np.vstack([C[keep], Z.T])
-    w = Fc.dual_edge_weights(m) if norm == "dec" else np.ones(A.shape[1])
+    w = Fc.dual_edge_weights(m) if norm == "circumcentric" else np.ones(A.shape[1])
     sq = np.sqrt(w)  # φ = sq ψ turns Σ φ²/w into |ψ|²
     best = np.inf
     # targets base + 2πj/n within 3 lattice steps of a zero generator adjustment (the sum of
@@ -965,7 +958,7 @@ def test_face_rosy_quantities(name, n):
     polyvector, the boundary winding, the per-vertex indices."""
     r = case(name)
     u, u2 = _face_field(r, 2)
-    if _rosy_weights(r.a) == "dec":
+    if _rosy_weights(r.a) == "circumcentric":
         sa = Fc.polyvector_smoothness(r.a, Fc.rosy_to_polyvector(r.a, u, n))
         sb = Fc.polyvector_smoothness(r.b, Fc.rosy_to_polyvector(r.b, u2, n))
         assert abs(sb - sa) <= 1e-12 * sa

@@ -71,8 +71,8 @@ def test_voronoi_is_signed_circumcentric(meshes, name):
     """Cross-check against the core's independent per-vertex formula; mixed and pure
     circumcentric agree exactly on vertices touching no obtuse triangle."""
     m = meshes[name]
-    vor = mass_matrix(m, "voronoi").diagonal()
-    np.testing.assert_allclose(vor, m.voronoi_areas, rtol=0, atol=1e-14 * np.abs(vor).max())
+    vor = mass_matrix(m, "circumcentric").diagonal()
+    np.testing.assert_allclose(vor, m.circumcentric_areas, rtol=0, atol=1e-14 * np.abs(vor).max())
     mixed = mass_matrix(m, "mixed").diagonal()
     assert (mixed > 0).all()
     P = m.V[m.F]
@@ -83,8 +83,8 @@ def test_voronoi_is_signed_circumcentric(meshes, name):
 
 
 def test_camelhead_has_negative_circumcentric_areas(meshes):
-    # the reason "voronoi" and "mixed" are different kinds
-    vor = mass_matrix(meshes["camelhead.off"], "voronoi").diagonal()
+    # the reason "circumcentric" and "mixed" are different kinds
+    vor = mass_matrix(meshes["camelhead.off"], "circumcentric").diagonal()
     assert (vor < 0).any()
 
 
@@ -140,7 +140,7 @@ def test_units_and_scaling():
 def test_sphere_no_obtuse_voronoi_equals_libigl():
     m = icosphere(3)
     V, F = np.asarray(m.V), np.asarray(m.F)
-    assert _rel(mass_matrix(m, "voronoi"), igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)) <= 1e-13
+    assert _rel(mass_matrix(m, "circumcentric"), igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)) <= 1e-13
 
 
 def test_sphere_first_eigenvalues():
@@ -197,8 +197,8 @@ def test_mixed_mass_parity_on_obtuse_meshes(make):
     assert _n_obtuse(m) >= 0.05 * m.n_faces
     V, F = np.asarray(m.V), np.asarray(m.F)
     assert _rel(mass_matrix(m, "mixed"), igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)) <= 1e-12
-    vor = mass_matrix(m, "voronoi").diagonal()
-    np.testing.assert_allclose(vor, m.voronoi_areas, rtol=0, atol=1e-14 * np.abs(vor).max())
+    vor = mass_matrix(m, "circumcentric").diagonal()
+    np.testing.assert_allclose(vor, m.circumcentric_areas, rtol=0, atol=1e-14 * np.abs(vor).max())
 
 
 def test_metric_dual_area_kernels_equal_the_coordinate_kernels():
@@ -230,7 +230,7 @@ def test_mixed_rule_at_and_near_a_right_angle():
         V = np.array([[0.0, 0, 0], [1, 0, 0], [c, 2, 0]])
         m = TriMesh(V, np.array([[0, 1, 2]]))
         area = m.face_areas[0]
-        for kind in ("mixed", "voronoi"):
+        for kind in ("mixed", "circumcentric"):
             got = mass_matrix(m, kind).diagonal()
             np.testing.assert_allclose(got, [area / 2, area / 4, area / 4], rtol=0,
                                        atol=(1e-15 if c == 0 else 2e-9) * area)
@@ -246,5 +246,5 @@ def test_dual_areas_on_an_intrinsic_mesh():
     lengths = np.linalg.norm(np.diff(m.V[m.edges], axis=1)[:, 0], axis=1)
     mi = TriMesh.from_lengths(m.F, lengths)
     assert _n_obtuse(m) > 0
-    for kind in ("mixed", "voronoi"):
+    for kind in ("mixed", "circumcentric"):
         assert _rel(mass_matrix(mi, kind), mass_matrix(m, kind)) <= 1e-12, kind

@@ -159,7 +159,7 @@ OPERATORS = [
     ("cotan L", lambda m: scalar.cotan_laplacian(m), 0),
     ("mass galerkin", lambda m: scalar.mass_matrix(m, "galerkin"), 2),
     ("mass barycentric", lambda m: scalar.mass_matrix(m, "barycentric"), 2),
-    ("mass voronoi", lambda m: scalar.mass_matrix(m, "voronoi"), 2),
+    ("mass circumcentric", lambda m: scalar.mass_matrix(m, "circumcentric"), 2),
     ("mass mixed", lambda m: scalar.mass_matrix(m, "mixed"), 2),
     ("d0", lambda m: E.d0(m), 0),
     ("d1", lambda m: E.d1(m), 0),
@@ -501,10 +501,10 @@ def test_face_trivial_connection_scales(name, n):
     chi = a.euler_characteristic
     ks = [int(np.sign(chi))] * abs(n * chi) if a.n_boundary_loops == 0 and chi else [1, -1]
     sing = {v: Fraction(k, n) for v, k in zip(spread_vertices(a, len(ks)), ks)}
-    for norm in ("l2", "dec"):
+    for norm in ("l2", "circumcentric"):
         try:
             t = Fc.trivial_connection_solve(a, sing, n, norm=norm, check=False)
-        except Fc.FaceConnectionError:  # "dec" needs a Delaunay mesh: refused at every scale
+        except Fc.FaceConnectionError:  # "circumcentric" needs a Delaunay mesh: refused at every scale
             for s in SCALES:
                 with pytest.raises(Fc.FaceConnectionError):
                     Fc.trivial_connection_solve(scaled(name, s), sing, n, norm=norm)
@@ -796,7 +796,7 @@ def test_intrinsic_meshes_scale(name):
            ("star0 bary", lambda m: E.star0(m, "barycentric"), 2),
            ("star1", lambda m: E.star1(m), 0),
            ("star2", lambda m: E.star2(m), -2),
-           ("mass voronoi", lambda m: scalar.mass_matrix(m, "voronoi"), 2),
+           ("mass circumcentric", lambda m: scalar.mass_matrix(m, "circumcentric"), 2),
            ("hodge L1 bary", lambda m: E.hodge_laplacian_1(m, "barycentric"), -2)]
     # (the CR and vertex-based operators read corner positions: not defined on intrinsic
     # meshes, IntrinsicMeshError)

@@ -35,7 +35,9 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from .adapters.base import VERTEX_SYMMETRIES, Implementation, canonical_edges
+from refimpl.topology import canonical_edges
+
+from .adapters.base import VERTEX_SYMMETRIES, Implementation
 
 SELFTEST_SCHEMA = "refimpl-selftest/1"
 

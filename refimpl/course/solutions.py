@@ -314,7 +314,7 @@ def _refimpl_face_weights(m):
 
     try:
         face.dual_edge_weights(m)
-        return "dec"
+        return "circumcentric"
     except face.FaceConnectionError:
         return "uniform"
 

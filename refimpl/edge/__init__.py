@@ -8,6 +8,9 @@ Eq. 19); the design method of Fisher et al. 2007 (:mod:`.design`, §4).
 
 from .dec import STAR_KINDS, d0, d1, delta1, delta2, star0, star1, star2
 from .derham import de_rham
+from .design import (Constraints, Design, boundary_edge_frames, boundary_edges, design,
+                     edge_constraints, face_path, parallel_kernel, stroke_constraints,
+                     vector_constraints)
 from .errors import (EdgeFormError, FormShapeError, FreeNullSpaceError, IndefiniteHodgeStarError,
                      SingularDesignError)
 from .hodge import (HodgeDecomposition, cohomology_generators, harmonic_basis,
@@ -19,17 +22,12 @@ from .whitney import whitney, whitney_basis, whitney_mass_matrix, whitney_textur
 __all__ = [
     "STAR_KINDS", "BOUNDARY_CONDITIONS",
     "d0", "d1", "star0", "star1", "star2", "delta1", "delta2",
-    "hodge_laplacian_1", "boundary_flux", "integrated_codifferential", "de_rham", "whitney", "whitney_basis", "whitney_mass_matrix",
-    "whitney_texture", "HodgeDecomposition", "hodge_decomposition", "harmonic_basis",
-    "harmonic_dimension", "cohomology_generators",
+    "hodge_laplacian_1", "boundary_flux", "integrated_codifferential", "de_rham", "whitney",
+    "whitney_basis", "whitney_mass_matrix", "whitney_texture", "HodgeDecomposition",
+    "hodge_decomposition", "harmonic_basis", "harmonic_dimension", "cohomology_generators",
     "EdgeFormError", "FormShapeError", "IndefiniteHodgeStarError", "SingularDesignError",
     "FreeNullSpaceError",
+    "Constraints", "Design", "design", "edge_constraints", "vector_constraints",
+    "stroke_constraints", "face_path", "boundary_edges", "boundary_edge_frames",
+    "parallel_kernel",
 ]
-
-from .design import (Constraints, Design, boundary_edge_frames, boundary_edges,  # noqa: E402
-                     design, edge_constraints, face_path, parallel_kernel, stroke_constraints,
-                     vector_constraints)
-
-__all__ += ["Constraints", "Design", "design", "edge_constraints", "vector_constraints",
-            "stroke_constraints", "face_path", "boundary_edges", "boundary_edge_frames",
-            "parallel_kernel"]

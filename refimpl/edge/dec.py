@@ -80,7 +80,7 @@ def _check_kind(kind: str, allowed) -> None:
 def star0_diagonal(mesh, kind: str = "circumcentric") -> np.ndarray:
     """(nV,) diagonal of ⋆0 (area units): signed Voronoi areas or barycentric areas a_i."""
     _check_kind(kind, STAR_KINDS)
-    return np.asarray(mesh.voronoi_areas if kind == "circumcentric" else mesh.barycentric_areas)
+    return np.asarray(mesh.circumcentric_areas if kind == "circumcentric" else mesh.barycentric_areas)
 
 
 def star1_diagonal(mesh, kind: str = "circumcentric") -> np.ndarray:

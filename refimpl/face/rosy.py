@@ -331,11 +331,12 @@ def dual_edge_weights(mesh) -> np.ndarray:
 
 def _weights(mesh, weights):
     if isinstance(weights, str):
-        if weights == "dec":
+        if weights == "circumcentric":
             return dual_edge_weights(mesh)
         if weights == "uniform":
             return np.ones(len(interior_edges(mesh)))
-        raise ValueError(f"weights must be 'dec', 'uniform' or an array, got {weights!r}")
+        raise ValueError(f"weights must be 'circumcentric' (the DEC weights |e|/|e*|), "
+                         f"'uniform' or an array, got {weights!r}")
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (len(interior_edges(mesh)),) or not np.all(w > 0):
         raise ValueError("weights must be positive, one per dual edge")
@@ -355,7 +356,7 @@ def _twisted_difference(mesh, n, adjustment=None) -> sps.csr_matrix:
                           shape=(nEi, mesh.n_faces))
 
 
-def nfield_energy(mesh, n: int, *, weights="dec", adjustment=None) -> sps.csr_matrix:
+def nfield_energy(mesh, n: int, *, weights="circumcentric", adjustment=None) -> sps.csr_matrix:
     """The face n-field energy matrix ``A = D_nᴴ diag(w) D_n``, (nF, nF) complex Hermitian PSD:
     ``wᴴ A w = Σ_e w_e |w_R − e^{inρ_e} w_L|²`` ≈ ``∫|∇ψ|² dA`` of the power field ``ψ``
     (Knöppel et al. 2013, face version; dimensionless for dimensionless ``w``). With ``n = 0``
@@ -367,7 +368,8 @@ def nfield_energy(mesh, n: int, *, weights="dec", adjustment=None) -> sps.csr_ma
     return (D.conj().T @ W @ D).tocsr()
 
 
-def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: bool = False):
+def smoothest_field(mesh, n: int = 1, *, weights="circumcentric", k: int = 1,
+                    return_all: bool = False):
     """The smoothest face-based n-direction field (Knöppel et al. 2013, face version; notes §6
     "Optimizing smooth vector fields"): the eigenvector of the smallest generalized eigenvalue of
     ``A w = λ M w`` with ``A`` = :func:`nfield_energy` and ``M = diag(|t|)`` (Eq. 7 mass) acting on
@@ -410,7 +412,7 @@ def smoothest_field(mesh, n: int = 1, *, weights="dec", k: int = 1, return_all: 
     return from_power(mesh, w, n, unit=True), float(lam[0])
 
 
-def nfield_spectrum(mesh, n: int, k: int, *, weights="dec") -> np.ndarray:
+def nfield_spectrum(mesh, n: int, k: int, *, weights="circumcentric") -> np.ndarray:
     """The ``k`` smallest eigenvalues (ascending, 1/length²) of ``A w = λ M w`` (see
     :func:`smoothest_field`), guarded against Lanczos missing members of a nearly degenerate
     multiplet: ``k + 4`` values are computed, and the number below the midpoint between the

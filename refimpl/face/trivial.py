@@ -20,8 +20,8 @@ singularities:
   the vertex numbering);
 
 with the smallest ``‖φ‖`` — by default the plain ℓ2 norm ``Σ_e φ_e²`` of Crane et al. 2010,
-optionally the DEC norm ``Σ_e φ_e² / w_e`` (``w_e = |e|/|e*|``, :func:`.rosy.dual_edge_weights`),
-i.e. ``∫|φ/|e*||² dA``-like. The minimizer is ``φ = W⁻¹ Aᵀ (A W⁻¹ Aᵀ)⁻¹ b`` for the stacked
+optionally the DEC norm ``Σ_e φ_e² / w_e`` (``norm="circumcentric"``; ``w_e = |e|/|e*|``,
+:func:`.rosy.dual_edge_weights`), i.e. ``∫|φ/|e*||² dA``-like. The minimizer is ``φ = W⁻¹ Aᵀ (A W⁻¹ Aᵀ)⁻¹ b`` for the stacked
 constraint matrix ``A = [C_int; Zᵀ]``, computed as the least-norm solution of the vertex rows
 plus its Schur-complement correction for the generator rows (one sparse Cholesky
 factorization of the SPD ``C_int W⁻¹ C_intᵀ``, :func:`refimpl.linalg.spd_factor`).
@@ -111,7 +111,8 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     n : symmetry order (1 = vector field, 4 = cross field).
     generator_holonomy : (k,) radians for the generators of :func:`.connection.dual_generators`
         (default zeros); matched modulo 2π/n.
-    norm : ``"l2"`` (Crane et al. 2010) or ``"dec"`` (``Σ φ²/w_e``).
+    norm : ``"l2"`` (Crane et al. 2010) or ``"circumcentric"`` (``Σ φ²/w_e`` with the DEC
+        weights ``w_e = |e|/|e*|``).
     check : raise :class:`UnrepresentableSingularityError` if ``max |nφ| ≥ π`` (then the
         field's measured indices would differ from the prescribed ones).
 
@@ -123,8 +124,8 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     check_singularities_first("trivial_connection_solve(mesh, singularities, n=1, *, "
                               "generator_holonomy=None, norm='l2', check=True)", singularities, n)
     n = check_symmetry(n)
-    if norm not in ("l2", "dec"):
-        raise ValueError(f"norm must be 'l2' or 'dec', got {norm!r}")
+    if norm not in ("l2", "circumcentric"):
+        raise ValueError(f"norm must be 'l2' or 'circumcentric', got {norm!r}")
     kn = _parse(mesh, singularities, n)  # n · index, exact integers
     rho = levi_civita_connection(mesh)
     kappa = np.asarray(mesh.angle_defects)
@@ -143,7 +144,7 @@ def trivial_connection_solve(mesh, singularities: dict, n: int = 1, *, generator
     h = np.zeros(ng) if generator_holonomy is None else np.asarray(generator_holonomy, float)
     if h.shape != (ng,):
         raise ValueError(f"generator_holonomy must have shape ({ng},), got {h.shape}")
-    winv = dual_edge_weights(mesh) if norm == "dec" else None
+    winv = dual_edge_weights(mesh) if norm == "circumcentric" else None
     base = h - Z.T @ rho if ng else np.zeros(0)  # required Zᵀφ up to multiples of 2π/n
     phi, phi0, j = least_norm_adjustment(C[rows], b_v, Z.toarray() if ng else None, base,
                                          2 * np.pi / n, winv)

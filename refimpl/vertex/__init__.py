@@ -8,17 +8,17 @@ prescribed singularities with per-singularity orientation on any genus by a triv
 See ``chapters/03_vertex_based.py`` for the derivation and conventions.
 """
 
-from .connection import (corner_edge_angles, edge_transport, face_curvature,  # noqa: F401
+from .connection import (corner_edge_angles, edge_transport, face_curvature,
                          half_edge_transport, rescale_factors, wrap_angle)
-from .design import (DesignError, HomologyGenerators, IndexSumError,  # noqa: F401
+from .design import (DesignError, HomologyGenerators, IndexSumError,
                      SingularitySpecError, TrivialConnection, UnrepresentableSingularityError,
                      connection_adjustment, design, homology_generators, parallel_field,
                      singularity_orientation, stroke_alignment_error, trivial_connection,
                      vertex_path)
-from .eigen_design import eigen_design  # noqa: F401
-from .frames import vertex_to_world, world_to_vertex  # noqa: F401
-from .index import index_numerators, singularity_index  # noqa: F401
-from .operators import (connection_laplacian, element_integrals, mass_matrix,  # noqa: F401
+from .eigen_design import eigen_design
+from .frames import vertex_to_world, world_to_vertex
+from .index import index_numerators, singularity_index
+from .operators import (connection_laplacian, element_integrals, mass_matrix,
                         operators, smoothest_field)
 
 __all__ = [

@@ -40,6 +40,7 @@ import weakref
 import numpy as np
 
 from ..geometry import wrap_angle
+from ..mesh import frozen
 from ..topology import NEXT, PREV
 
 __all__ = [
@@ -59,16 +60,18 @@ _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 def _cached(mesh, key, compute):
     """``compute()`` once per (mesh, key); meshes that cannot be weakly referenced are not
-    cached. Cached arrays are returned read-only."""
+    cached. Cached arrays are :func:`refimpl.mesh.frozen` (read-only for good, like the mesh's
+    own)."""
     try:
         store = _CACHE.setdefault(mesh, {})
     except TypeError:
         return compute()
     if key not in store:
         val = compute()
-        for a in (val if isinstance(val, tuple) else (val,)):
-            if isinstance(a, np.ndarray):
-                a.setflags(write=False)
+        if isinstance(val, tuple):
+            val = tuple(frozen(a) if isinstance(a, np.ndarray) else a for a in val)
+        elif isinstance(val, np.ndarray):
+            val = frozen(val)
         store[key] = val
     return store[key]
 

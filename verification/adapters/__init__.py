@@ -1,12 +1,15 @@
 """Registry of implementation adapters.
 
-Add an adapter with ``@register("name")`` on a zero-argument factory (usually the class);
-factories are imported lazily so that an optional library that is not installed only fails
-when it is requested. Later adapters (gpytoolbox, potpourri3d, file-based) register here.
+Add an adapter with ``@register("name")`` on a zero-argument factory (usually the class), or,
+for an adapter of this package, one entry in :data:`BUILTIN`. Its module is imported only when
+the adapter is created, so that an optional library that is not installed only fails when it
+is requested. The file adapter is not registered: ``--impl DIR`` (a directory with a manifest)
+builds one (:mod:`verification.adapters.spec`, :mod:`verification.adapters.file_adapter`).
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Callable
 
 from ..errors import UnknownImplementation
@@ -55,35 +58,29 @@ def create(name: str) -> Implementation:
     return factory()
 
 
-@register("refimpl")
-def _refimpl() -> Implementation:
-    from .refimpl_adapter import RefimplAdapter
-
-    return RefimplAdapter()
-
-
-@register("libigl")
-def _libigl() -> Implementation:
-    from .libigl_adapter import LibiglAdapter
-
-    return LibiglAdapter()
+#: The adapters of this package: name -> (module, class).
+BUILTIN: dict[str, tuple[str, str]] = {
+    "refimpl": ("refimpl_adapter", "RefimplAdapter"),
+    "libigl": ("libigl_adapter", "LibiglAdapter"),
+    "gpytoolbox": ("gpytoolbox_adapter", "GpytoolboxAdapter"),
+    "potpourri3d": ("potpourri3d_adapter", "Potpourri3dAdapter"),
+}
 
 
-@register("gpytoolbox")
-def _gpytoolbox() -> Implementation:
-    from .gpytoolbox_adapter import GpytoolboxAdapter
+def _lazy(module: str, cls: str) -> Callable[[], Implementation]:
+    def factory() -> Implementation:
+        return getattr(importlib.import_module(f".{module}", __name__), cls)()
 
-    return GpytoolboxAdapter()
+    factory.__name__ = f"_{module}"
+    return factory
 
 
-@register("potpourri3d")
-def _potpourri3d() -> Implementation:
-    from .potpourri3d_adapter import Potpourri3dAdapter
-
-    return Potpourri3dAdapter()
+for _name, (_module, _cls) in BUILTIN.items():
+    register(_name)(_lazy(_module, _cls))
 
 
 __all__ = [
+    "BUILTIN",
     "INTEGER_OPERATORS",
     "MASS_KINDS",
     "MATRIX_OPERATORS",

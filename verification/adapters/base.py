@@ -69,6 +69,8 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from ..errors import UnsupportedOperator
 from . import registry
 from .registry import (FACE_CONNECTION_SYMMETRIES, MASS_KINDS, REGISTRY,  # noqa: F401
@@ -246,8 +248,3 @@ class Implementation:
         return registry.evaluate(self, operator, V, F)
 
 
-def canonical_edges(F: np.ndarray) -> np.ndarray:
-    """(nE, 2) canonical edges of ``F``: sorted pairs ``i < j``, lexicographic order."""
-    F = np.asarray(F, dtype=np.int64)
-    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return np.unique(pairs, axis=0)

@@ -21,13 +21,6 @@ from .registry import STAR_KINDS  # noqa: F401  (re-exported)
 DEC_OPERATORS: tuple[str, ...] = registry.names("dec")
 
 
-def canonical_edges(F: np.ndarray) -> np.ndarray:
-    """(nE, 2) canonical edges of ``F``: sorted pairs ``i < j``, lexicographic order."""
-    F = np.asarray(F, dtype=np.int64)
-    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return np.unique(pairs, axis=0)
-
-
 def supports_dec(impl, operator: str) -> bool:
     """True if ``impl`` lists the DEC ``operator`` in its ``provides``."""
     return operator in getattr(impl, "provides", ())

@@ -82,6 +82,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from ..errors import AdapterOutputError, FileAdapterError, UnsupportedOperator
 from . import _mtx, _npz
 from ._confine import check_lexically, open_inside, resolve_inside, show
@@ -89,7 +91,6 @@ from .base import (
     INTEGER_OPERATORS,
     VERTEX_OPERATORS,
     Implementation,
-    canonical_edges,
     mass_key,
 )
 

@@ -29,8 +29,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from .base import Implementation
-from .dec import canonical_edges
 
 
 class GpytoolboxAdapter(Implementation):

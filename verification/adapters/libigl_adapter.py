@@ -32,6 +32,8 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from ..errors import UnsupportedOperator
 from .base import Implementation, mass_key
 
@@ -147,8 +149,6 @@ class LibiglAdapter(Implementation):
         return G[rows]
 
     def _cr(self, V, F, fn) -> sp.csr_matrix:
-        from .base import canonical_edges
-
         V, F = self._args(V, F)
         _, uE, EMAP = self._igl.unique_edge_map(F)[:3]
         M = sp.csr_matrix(fn(V, F, uE, EMAP))

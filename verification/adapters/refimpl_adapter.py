@@ -1,10 +1,8 @@
 """Adapter for refimpl itself. The suite reaches refimpl's operators only through this class.
 
 refimpl already uses the canonical conventions (PSD cotan Laplacian, boundary angle defect
-π − Σθ), so the adapter only builds a :class:`refimpl.TriMesh` and forwards. Capabilities are
-detected, not assumed: an operator that refimpl does not (yet) export is reported as
-unsupported with the import error as the reason, so the report shows the gap instead of the
-suite crashing.
+π − Σθ), so the adapter only builds a :class:`refimpl.TriMesh` and forwards; the one
+translation is the protocol's mass-kind names (:data:`REFIMPL_MASS_KIND`).
 """
 
 from __future__ import annotations
@@ -12,8 +10,17 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from .base import (DEC_OPERATORS, FACE_CONNECTION_OPERATORS, INTEGER_OPERATORS, MASS_KINDS,
-                   VERTEX_OPERATORS, Implementation, canonical_edges, mass_key)
+                   VERTEX_OPERATORS, Implementation, mass_key)
+
+
+#: The protocol's mass kinds (``mass_matrix[<kind>]``) in refimpl's dual-area vocabulary
+#: (:mod:`refimpl.geometry`): the protocol's signed circumcentric ``voronoi`` is refimpl's
+#: ``"circumcentric"``.
+REFIMPL_MASS_KIND = {"galerkin": "galerkin", "barycentric": "barycentric",
+                     "voronoi": "circumcentric", "mixed": "mixed"}
 
 
 class RefimplAdapter(Implementation):
@@ -22,55 +29,19 @@ class RefimplAdapter(Implementation):
     capabilities = frozenset({"intrinsic"})
 
     def __init__(self) -> None:
-        import refimpl  # noqa: F401  (fail early and clearly if refimpl is not importable)
+        import refimpl
+        import refimpl.edge
         from refimpl.mesh import TriMesh
 
         self._refimpl = refimpl
         self._TriMesh = TriMesh
         self._cache: tuple[np.ndarray, np.ndarray, object] | None = None
         self.unsupported_reasons = {}
-        provides = {"angle_defect", *INTEGER_OPERATORS}
-        cot = getattr(refimpl, "cotan_laplacian", None)
-        mass = getattr(refimpl, "mass_matrix", None)
-        if cot is not None:
-            provides.add("cotan_laplacian")
-        else:
-            self.unsupported_reasons["cotan_laplacian"] = "refimpl does not export cotan_laplacian"
-        for kind in MASS_KINDS:
-            ok, why = self._probe_mass(mass, kind)
-            if ok:
-                provides.add(mass_key(kind))
-            else:
-                self.unsupported_reasons[mass_key(kind)] = why
-        face = getattr(refimpl, "face", None)
-        if face is not None:
-            provides.update({"face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix"})
-        if getattr(refimpl, "vertex", None) is not None:
-            provides.update(VERTEX_OPERATORS)
-        if face is not None and hasattr(face, "smoothest_field"):
-            provides.update(FACE_CONNECTION_OPERATORS)
-        try:
-            import refimpl.edge  # noqa: F401
-        except ImportError as exc:
-            self.unsupported_reasons.update({op: f"refimpl.edge not importable: {exc}"
-                                             for op in DEC_OPERATORS})
-        else:
-            provides.update(DEC_OPERATORS)
-        self.provides = frozenset(provides)
-
-    def _probe_mass(self, mass, kind: str) -> tuple[bool, str]:
-        # refimpl.mass_matrix raises on an unknown kind; probing a single right triangle is the
-        # only way to learn the supported kinds without reading its source.
-        if mass is None:
-            return False, "refimpl does not export mass_matrix"
-        tri = self._TriMesh(
-            np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]], dtype=np.int64)
-        )
-        try:
-            mass(tri, kind)
-        except (ValueError, KeyError, NotImplementedError, TypeError) as exc:
-            return False, f"refimpl.mass_matrix(mesh, {kind!r}) raised {type(exc).__name__}: {exc}"
-        return True, ""
+        self.provides = frozenset({
+            "angle_defect", "cotan_laplacian", *INTEGER_OPERATORS,
+            *(mass_key(kind) for kind in MASS_KINDS),
+            "face_gradient", "cr_gradient", "cr_laplacian", "cr_mass_matrix",
+            *VERTEX_OPERATORS, *FACE_CONNECTION_OPERATORS, *DEC_OPERATORS})
 
     @property
     def version(self) -> str:
@@ -91,7 +62,7 @@ class RefimplAdapter(Implementation):
         return self._refimpl.cotan_laplacian(self.mesh(V, F))
 
     def mass_matrix(self, V, F, kind: str) -> sp.csr_matrix:
-        return self._refimpl.mass_matrix(self.mesh(V, F), kind)
+        return self._refimpl.mass_matrix(self.mesh(V, F), REFIMPL_MASS_KIND[kind])
 
     def angle_defect(self, V, F) -> np.ndarray:
         return np.asarray(self.mesh(V, F).angle_defects)
@@ -167,7 +138,7 @@ class RefimplAdapter(Implementation):
         # (still a valid connection energy, so indices and Poincaré–Hopf are unaffected)
         try:
             self._refimpl.face.dual_edge_weights(m)
-            return "dec"
+            return "circumcentric"
         except self._refimpl.face.FaceConnectionError:
             return "uniform"
 
@@ -236,7 +207,7 @@ class RefimplIntrinsic:
         return self._r.cotan_laplacian(self.mesh(F, l2))
 
     def mass_matrix(self, F, l2, kind):
-        return self._r.mass_matrix(self.mesh(F, l2), kind)
+        return self._r.mass_matrix(self.mesh(F, l2), REFIMPL_MASS_KIND[kind])
 
     def angle_defect(self, F, l2):
         return np.asarray(self.mesh(F, l2).angle_defects)

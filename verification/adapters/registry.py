@@ -115,7 +115,8 @@ _MASS_DOC = {
     "barycentric": "diagonal, one third of the incident triangle areas",
     "voronoi": "diagonal, signed circumcentric dual areas ``Σ |e|² cot θ / 8`` (negative "
                "contributions on obtuse triangles kept); the same matrix as "
-               "``dec_star0[circumcentric]``",
+               "``dec_star0[circumcentric]`` (refimpl's kind ``circumcentric``; not libigl's "
+               "VORONOI, which is ``mixed``)",
     "mixed": "diagonal, Meyer et al. 2003 mixed Voronoi areas (= libigl VORONOI): "
              "circumcentric on non-obtuse triangles, area/2 at an obtuse corner and area/4 at "
              "the other two",

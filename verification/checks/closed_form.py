@@ -39,8 +39,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from ..adapters import registry
-from ..adapters.base import canonical_edges
 from ..adapters.dec import evaluate_dec, supports_dec
 from .base import Check, eps
 

@@ -14,7 +14,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..adapters.dec import canonical_edges, evaluate_dec, supports_dec
+from refimpl.topology import canonical_edges
+
+from ..adapters.dec import evaluate_dec, supports_dec
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, eps, facts, max_abs, max_row_nnz, parity_tol
 from .parity import worst_entry

@@ -19,8 +19,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from refimpl.linalg import spd_factor
+from refimpl.topology import canonical_edges
 
-from ..adapters.base import canonical_edges
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, facts, max_abs, Result, scaled
 from .convergence import RATE_TOL, fit_rate, sphere_spectrum

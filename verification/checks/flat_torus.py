@@ -58,8 +58,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
+from refimpl.topology import canonical_edges
+
 from ..adapters.base import MASS_KINDS
-from ..adapters.dec import canonical_edges
 from .base import Check, eps
 from .convergence import count_below, fit_rate
 
