@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,7 @@ from .linalg import sparse_lu, spd_factor
 __all__ = ["edge_vertex_incidence", "face_edge_incidence", "bfs_spanning_forest", "min_id_graph", "min_id_spanning_forest", "tree_cycles",
            "tree_transport", "closest_lattice", "least_norm_adjustment", "SingularityError",
            "IndexSumError", "UnrepresentableSingularityError", "TrivialConnection",
-           "check_singularities_first"]
+           "check_singularities_first", "index_fraction", "parse_singularities"]
 
 
 class SingularityError(ValueError):
@@ -117,6 +118,83 @@ class TrivialConnection:
     def max_n_phi(self) -> float:
         """The face design's name for :attr:`max_abs` (``max |n φ|``)."""
         return self.max_abs
+
+
+def index_fraction(x, n: int, where: str, elements=()) -> Fraction:
+    """The singularity index ``x`` as an exact :class:`~fractions.Fraction` in ``(1/n)ℤ``.
+
+    ``x`` is an int, a Fraction (or anything ``Fraction`` reads exactly, e.g. ``"1/3"``), or a
+    float that is the double nearest to a multiple ``k/n`` (what ``k / n`` evaluates to, so
+    ``1 / 3`` at ``n = 3`` is ``1/3``; ``0.3333`` is not). Anything else is a
+    :class:`SingularityError` naming ``where`` (e.g. ``"vertex 7"``) and ``elements``."""
+    if isinstance(x, float):
+        k = round(x * n) if np.isfinite(x) else None
+        if k is None or k / n != x:
+            raise SingularityError(f"index {x!r} at {where} is not a multiple of 1/{n}", elements)
+        return Fraction(k, n)
+    try:
+        q = Fraction(x)
+    except (TypeError, ValueError) as exc:
+        raise SingularityError(f"index {x!r} at {where} is not a rational number",
+                               elements) from exc
+    if (q * n).denominator != 1:
+        raise SingularityError(f"index {q} at {where} is not a multiple of 1/{n}", elements)
+    return q
+
+
+def parse_singularities(singularities, n: int, n_elements: int, element: str, *,
+                        boundary=None, orientations: bool = False):
+    """Validate a singularity specification ``{element: index}`` — and, with ``orientations``,
+    ``{element: (index, angle)}`` — of a trivial-connection design on ``n_elements`` elements
+    (``element`` names them in the messages: ``"vertex"`` for the face design, ``"face"`` for
+    the vertex design). ``boundary`` (bool per element) marks elements where no index may be
+    prescribed. Indices go through :func:`index_fraction`; an angle is allowed for index
+    ``±1/n`` only, not for ``+1`` at ``n = 1`` (a rotated source is the same source).
+
+    Returns ``(elements, indices, angles)``: (m,) int64 in dict order, the m indices as
+    Fractions, and ``{element: angle}`` for the oriented ones. Only the prescribed entries are
+    visited (one check each). Raises :class:`SingularityError` naming the element."""
+    if not isinstance(singularities, dict):
+        form = f"{{{element}: index}}" + (f" or {{{element}: (index, angle)}}"
+                                          if orientations else "")
+        raise SingularityError(f"singularities must be a dict {form}, got "
+                               f"{type(singularities).__name__}")
+    elements, indices, angles = [], [], {}
+    for key, x in singularities.items():  # the prescribed singularities, not all elements
+        if (isinstance(key, bool) or not isinstance(key, (int, np.integer))
+                or not 0 <= key < n_elements):
+            known = isinstance(key, (int, np.integer)) and abs(int(key)) < 2**62
+            raise SingularityError(f"{element} {key!r} is not a {element} index in "
+                                   f"[0, {n_elements})", [key] if known else [])
+        key = int(key)
+        if boundary is not None and boundary[key]:
+            raise SingularityError(f"{element} {key} is on the boundary; indices are prescribed "
+                                   f"at interior {element}s only (free boundary)", [key])
+        angle = None
+        if orientations and isinstance(x, tuple):
+            if len(x) != 2:
+                raise SingularityError(f"{element} {key}: expected (index, angle), got {x!r}",
+                                       [key])
+            x, angle = x
+        q = index_fraction(x, n, f"{element} {key}", [key])
+        if angle is not None:
+            if abs(q) != Fraction(1, n) or (q == 1 and n == 1):
+                raise SingularityError(
+                    f"{element} {key}: an orientation is defined for index ±1/n only, and not "
+                    f"for index +1 at n = 1 (rotation invariant); got index {q} at n = {n}",
+                    [key])
+            try:
+                angle = float(angle)
+            except (TypeError, ValueError) as exc:
+                raise SingularityError(f"{element} {key}: orientation angle {angle!r} is not a "
+                                       "number", [key]) from exc
+            if not np.isfinite(angle):
+                raise SingularityError(f"{element} {key}: orientation angle {angle} is not "
+                                       "finite", [key])
+            angles[key] = angle
+        elements.append(key)
+        indices.append(q)
+    return np.asarray(elements, dtype=np.int64), indices, angles
 
 
 def check_singularities_first(signature: str, singularities, n) -> None:

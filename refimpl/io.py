@@ -10,6 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ._readers._text import fan_triangles
+from ._readers.obj import read_obj
+from ._readers.off import read_off
+from ._readers.ply import read_ply
+from ._readers.stl import read_stl
 from .errors import MeshParseError
 
 __all__ = ["read_mesh", "fan_triangulate", "PolygonMeshWarning"]
@@ -47,8 +52,6 @@ def _fan(idx: np.ndarray, offsets: np.ndarray, source: str) -> np.ndarray:
     """Faces given as runs ``idx[offsets[p]:offsets[p+1]]`` (each of >= 3 corners) as
     triangles, fanned from each polygon's first corner; warns if any polygon is not a
     triangle. Same triangles, in the same order, as :func:`fan_triangulate`."""
-    from ._readers._text import fan_triangles
-
     k = np.diff(offsets)
     if (k == 3).all():
         return idx.reshape(-1, 3)
@@ -84,11 +87,6 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
     expected there; a missing or unreadable file raises an ``OSError``. No other exception
     comes from a file's content.
     """
-    from ._readers.obj import read_obj
-    from ._readers.off import read_off
-    from ._readers.ply import read_ply
-    from ._readers.stl import read_stl
-
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no mesh file at {path}")

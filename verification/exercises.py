@@ -27,6 +27,7 @@ import numpy as np
 
 from .adapters.base import (FACE_CONNECTION_OPERATORS, OPERATORS, VERTEX_OPERATORS,
                             Implementation)
+from .adapters.registry import REGISTRY
 from .adapters.dec import DEC_OPERATORS
 from .checks.base import FAIL, PASS, SKIPPED, Context, Result
 
@@ -69,40 +70,10 @@ class ModuleImplementation(Implementation):
             raise NotImplementedError(f"the module defines no function {fname}()")
         return f
 
-    def cotan_laplacian(self, V, F):
-        return self._f("cotan_laplacian")(V, F)
-
     def mass_matrix(self, V, F, kind):
         if kind == "galerkin":
             return self._f("galerkin_mass")(V, F)
         return self._f("lumped_mass")(V, F, kind)
-
-    def angle_defect(self, V, F):
-        return self._f("angle_defect")(V, F)
-
-    def euler_characteristic(self, V, F):
-        return self._f("euler_characteristic")(V, F)
-
-    def genus(self, V, F):
-        return self._f("genus")(V, F)
-
-    def n_boundary_loops(self, V, F):
-        return self._f("n_boundary_loops")(V, F)
-
-    def n_components(self, V, F):
-        return self._f("n_components")(V, F)
-
-    def face_gradient(self, V, F):
-        return self._f("face_gradient")(V, F)
-
-    def cr_gradient(self, V, F):
-        return self._f("cr_gradient")(V, F)
-
-    def cr_laplacian(self, V, F):
-        return self._f("cr_laplacian")(V, F)
-
-    def cr_mass_matrix(self, V, F):
-        return self._f("cr_mass_matrix")(V, F)
 
     def vertex_operator(self, V, F, name, n):
         if name == "vertex_face_curvature":
@@ -114,20 +85,25 @@ class ModuleImplementation(Implementation):
             return self._f("face_vertex_holonomy")(V, F)
         return self._f(f"face_{name}")(V, F, n)
 
-    def dec_d0(self, V, F):
-        return self._f("d0")(V, F)
 
-    def dec_d1(self, V, F):
-        return self._f("d1")(V, F)
+def _module_call(method: str, function: str):
+    def call(self, V, F, *args):
+        return self._f(function)(V, F, *args)
 
-    def dec_star0(self, V, F, kind):
-        return self._f("star0")(V, F, kind)
+    call.__name__ = method
+    return call
 
-    def dec_star1(self, V, F, kind):
-        return self._f("star1")(V, F, kind)
 
-    def dec_star2(self, V, F):
-        return self._f("star2")(V, F)
+#: Adapter method -> the student module's function, where the call is passed on unchanged.
+MODULE_FUNCTIONS = {
+    **{m: m for m in ("cotan_laplacian", "angle_defect", "euler_characteristic", "genus",
+                      "n_boundary_loops", "n_components", "face_gradient", "cr_gradient",
+                      "cr_laplacian", "cr_mass_matrix")},
+    "dec_d0": "d0", "dec_d1": "d1", "dec_star0": "star0", "dec_star1": "star1",
+    "dec_star2": "star2",
+}
+for _method, _function in MODULE_FUNCTIONS.items():
+    setattr(ModuleImplementation, _method, _module_call(_method, _function))
 
 
 class ExerciseImplementation(Implementation):
@@ -141,73 +117,32 @@ class ExerciseImplementation(Implementation):
         self.student = student
         self.operators = frozenset(operators)
         self.ref = RefimplAdapter()
-        self.ref_dec = self.ref  # the refimpl adapter serves the DEC operators itself
         self.provides = frozenset(self.ref.provides) | frozenset(DEC_OPERATORS)
         self.description = f"student for {', '.join(sorted(self.operators))}, refimpl otherwise"
 
-    def _to(self, op, dec=False):
-        if op in self.operators:
-            return self.student
-        return self.ref_dec if dec else self.ref
-
-    def cotan_laplacian(self, V, F):
-        return self._to("cotan_laplacian").cotan_laplacian(V, F)
-
-    def mass_matrix(self, V, F, kind):
-        return self._to(f"mass_matrix[{kind}]").mass_matrix(V, F, kind)
-
-    def angle_defect(self, V, F):
-        return self._to("angle_defect").angle_defect(V, F)
-
-    def euler_characteristic(self, V, F):
-        return self._to("euler_characteristic").euler_characteristic(V, F)
-
-    def genus(self, V, F):
-        return self._to("genus").genus(V, F)
-
-    def n_boundary_loops(self, V, F):
-        return self._to("n_boundary_loops").n_boundary_loops(V, F)
-
-    def n_components(self, V, F):
-        return self._to("n_components").n_components(V, F)
-
-    def face_gradient(self, V, F):
-        return self._to("face_gradient").face_gradient(V, F)
-
-    def cr_gradient(self, V, F):
-        return self._to("cr_gradient").cr_gradient(V, F)
-
-    def cr_laplacian(self, V, F):
-        return self._to("cr_laplacian").cr_laplacian(V, F)
-
-    def cr_mass_matrix(self, V, F):
-        return self._to("cr_mass_matrix").cr_mass_matrix(V, F)
-
-    def vertex_operator(self, V, F, name, n):
-        op = name if n is None else f"vertex_{name}[n={n}]"
-        return self._to(op).vertex_operator(V, F, name, n)
-
-    def face_connection_operator(self, V, F, name, n):
-        op = "face_vertex_holonomy" if name == "vertex_holonomy" else f"face_{name}[n={n}]"
-        return self._to(op).face_connection_operator(V, F, name, n)
+    def _to(self, op):
+        return self.student if op in self.operators else self.ref
 
     def face_field_indices(self, V, F, field, n):
-        return self._to(f"face_field_indices[n={n}]").face_field_indices(V, F, field, n)
+        return self._to(_OPERATOR_OF.get(("face_field_indices", (n,)))).face_field_indices(
+            V, F, field, n)
 
-    def dec_d0(self, V, F):
-        return self._to("dec_d0", True).dec_d0(V, F)
 
-    def dec_d1(self, V, F):
-        return self._to("dec_d1", True).dec_d1(V, F)
+#: (adapter method, its arguments after V, F) -> the canonical operator name (the registry's
+#: ``method``/``args``), so that a call is routed by the operator it evaluates.
+_OPERATOR_OF = {(op.method, op.args): name for name, op in REGISTRY.items()}
 
-    def dec_star0(self, V, F, kind):
-        return self._to(f"dec_star0[{kind}]", True).dec_star0(V, F, kind)
 
-    def dec_star1(self, V, F, kind):
-        return self._to(f"dec_star1[{kind}]", True).dec_star1(V, F, kind)
+def _routed_call(method: str):
+    def call(self, V, F, *args):
+        return getattr(self._to(_OPERATOR_OF.get((method, args))), method)(V, F, *args)
 
-    def dec_star2(self, V, F):
-        return self._to("dec_star2", True).dec_star2(V, F)
+    call.__name__ = method
+    return call
+
+
+for _method in sorted({op.method for op in REGISTRY.values() if op.evaluable}):
+    setattr(ExerciseImplementation, _method, _routed_call(_method))
 
 
 # --------------------------------------------------------------------------- selection

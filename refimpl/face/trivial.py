@@ -49,7 +49,7 @@ import numpy as np
 
 from ..cycles import (IndexSumError, SingularityError, TrivialConnection,
                       UnrepresentableSingularityError, check_singularities_first,
-                      least_norm_adjustment, tree_transport)
+                      least_norm_adjustment, parse_singularities, tree_transport)
 from .connection import dual_generators, dual_incidence, levi_civita_connection, vertex_incidence
 from .frames import from_complex
 from .rosy import check_symmetry, dual_edge_weights
@@ -59,32 +59,13 @@ __all__ = ["SingularityError", "IndexSumError", "UnrepresentableSingularityError
 
 
 def _parse(mesh, singularities, n):
-    """Validate ``{vertex: index}`` and return ``(nV,)`` int64 ``n · index`` per vertex (the
-    indices are multiples of ``1/n``, so exact integers). Only the prescribed entries are
-    visited (one check each); the vertex array is filled in one assignment."""
-    if not isinstance(singularities, dict):
-        raise SingularityError(f"singularities must be a dict {{vertex: index}}, got "
-                               f"{type(singularities).__name__}")
-    bv = np.asarray(mesh.is_boundary_vertex)
-    verts, values = [], []
-    for v, idx in singularities.items():  # the prescribed singularities, not all vertices
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v < mesh.n_vertices:
-            raise SingularityError(f"vertex {v!r} is not a vertex index in [0, {mesh.n_vertices})")
-        if bv[v]:
-            raise SingularityError(f"vertex {v} is on the boundary; indices are prescribed at "
-                                   "interior vertices only (free boundary)")
-        try:
-            f = Fraction(idx)
-        except (TypeError, ValueError) as exc:
-            raise SingularityError(f"index {idx!r} at vertex {v} is not a rational number") from exc
-        if isinstance(idx, float) and Fraction(idx).limit_denominator(n) != f:
-            raise SingularityError(f"index {idx!r} at vertex {v} is not a multiple of 1/{n}")
-        if (f * n).denominator != 1:
-            raise SingularityError(f"index {f} at vertex {v} is not a multiple of 1/{n}")
-        verts.append(int(v))
-        values.append(int(f * n))
+    """Validate ``{vertex: index}`` (:func:`refimpl.cycles.parse_singularities`) and return
+    ``(nV,)`` int64 ``n · index`` per vertex (the indices are multiples of ``1/n``, so exact
+    integers); checks Poincaré–Hopf on every closed component."""
+    verts, indices, _ = parse_singularities(singularities, n, mesh.n_vertices, "vertex",
+                                            boundary=np.asarray(mesh.is_boundary_vertex))
     kn = np.zeros(mesh.n_vertices, dtype=np.int64)
-    kn[np.asarray(verts, dtype=np.int64)] = np.asarray(values, dtype=np.int64)
+    kn[verts] = np.asarray([int(q * n) for q in indices], dtype=np.int64)
     # Poincaré–Hopf on every closed component (components with boundary are free)
     comp = np.asarray(mesh.vertex_components)
     closed = np.asarray(mesh.component_boundary_loops) == 0

@@ -90,8 +90,9 @@ from scipy.sparse.csgraph import dijkstra
 from .. import linalg
 from .._generated import vertex_integrals as _vi
 from ..cycles import (IndexSumError, TrivialConnection, UnrepresentableSingularityError,
-                      bfs_spanning_forest, check_singularities_first, edge_vertex_incidence, face_edge_incidence,
-                      least_norm_adjustment, tree_cycles, tree_transport)
+                      bfs_spanning_forest, check_singularities_first, edge_vertex_incidence,
+                      face_edge_incidence, index_fraction, least_norm_adjustment,
+                      parse_singularities, tree_cycles, tree_transport)
 from ..cycles import SingularityError as SingularitySpecError
 from ..cycles import closest_lattice as _closest_lattice  # noqa: F401  (the tests' name)
 from ..geometry import corner_positions, wrap_angle
@@ -114,43 +115,13 @@ DesignError = SingularitySpecError
 
 
 def _parse(mesh, n, singularities):
-    """(idx (nF,) float, {face: Fraction}, {face: angle}) from the ``singularities`` dict."""
-    if singularities is None:
-        singularities = {}
-    if not isinstance(singularities, dict):
-        raise SingularitySpecError(f"singularities must be a dict {{face: index}} or "
-                                   f"{{face: (index, angle)}}, got {type(singularities).__name__}")
+    """(idx (nF,) float, {face: Fraction}, {face: angle}) from the ``singularities`` dict
+    (:func:`refimpl.cycles.parse_singularities`; None is no singularity)."""
+    faces, indices, orient = parse_singularities({} if singularities is None else singularities,
+                                                 n, mesh.n_faces, "face", orientations=True)
     idx = np.zeros(mesh.n_faces)
-    fr, orient = {}, {}
-    for f, x in singularities.items():
-        if isinstance(f, bool) or not (isinstance(f, (int, np.integer)) and 0 <= f < mesh.n_faces):
-            raise SingularitySpecError(f"singularity face {f!r} is not a face index in "
-                                       f"[0, {mesh.n_faces})", [f] if isinstance(f, int) else [])
-        f = int(f)
-        angle = None
-        if isinstance(x, tuple):
-            if len(x) != 2:
-                raise SingularitySpecError(f"face {f}: expected (index, angle), got {x!r}", [f])
-            x, angle = x
-        try:
-            q = Fraction(x).limit_denominator(10**6) if isinstance(x, float) else Fraction(x)
-        except (TypeError, ValueError) as exc:
-            raise SingularitySpecError(f"index {x!r} at face {f} is not a number", [f]) from exc
-        if (q * n).denominator != 1:
-            raise SingularitySpecError(f"index {x} at face {f} is not a multiple of 1/{n}", [f])
-        if angle is not None:
-            if abs(q) != Fraction(1, n) or (q == 1 and n == 1):
-                raise SingularitySpecError(
-                    f"face {f}: an orientation is defined for index ±1/n only, and not for "
-                    f"index +1 at n = 1 (rotation invariant); got index {q} at n = {n}", [f])
-            angle = float(angle)
-            if not np.isfinite(angle):
-                raise SingularitySpecError(f"face {f}: orientation angle {angle} is not finite",
-                                           [f])
-            orient[f] = angle
-        fr[f] = q
-        idx[f] = float(q)
-    return idx, fr, orient
+    idx[faces] = np.asarray([float(q) for q in indices], dtype=np.float64)
+    return idx, dict(zip(faces.tolist(), indices)), orient
 
 
 @dataclass(frozen=True)
@@ -303,8 +274,8 @@ def singularity_orientation(mesh, field, n: int, faces, indices) -> np.ndarray:
     """
     n = _check_n(n)
     faces = np.atleast_1d(np.asarray(faces, dtype=np.int64))
-    q = [Fraction(x).limit_denominator(10**6) if isinstance(x, float) else Fraction(x)
-         for x in np.atleast_1d(np.asarray(indices, dtype=object))]
+    q = [index_fraction(x, n, f"face {f}") for f, x in
+         zip(faces.tolist(), np.atleast_1d(np.asarray(indices, dtype=object)))]
     if len(q) != len(faces):
         raise ValueError("faces and indices must have the same length")
     bad = [int(f) for f, x in zip(faces, q) if abs(x) != Fraction(1, n) or (x == 1 and n == 1)]

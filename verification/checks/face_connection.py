@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from refimpl.linalg import shift_invert_operator
+from refimpl.linalg import count_eigenvalues_below, shift_invert_operator
 
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, facts, Result, scaled
@@ -167,17 +167,6 @@ class PoincareHopfCrossField(_Closed):
                          tolerance=0, comparison="equal", details=details)
 
 
-def _count_below(A, M, tau):
-    # A − τM is indefinite: SuperLU with diagonal pivots (symmetric mode) read as LDLᵀ
-    S = (A - tau * M).tocsr()
-    R = sp.bmat([[S.real, -S.imag], [S.imag, S.real]], format="csc")
-    lu = sla.splu(R, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        raise RuntimeError("SuperLU pivoted off the diagonal: no inertia available")
-    return int((lu.U.diagonal() < 0).sum()) // 2
-
-
 def nfield_sphere_spectrum(A, areas, k):
     """The k smallest eigenvalues of A w = λ diag(areas) w (A complex Hermitian PSD), with the
     Sylvester-inertia guard of :func:`.convergence.sphere_spectrum` (k must end a cluster)."""
@@ -192,7 +181,7 @@ def nfield_sphere_spectrum(A, areas, k):
                                 tol=1e-10, ncv=min(nF - 1, f * kk + 1),
                                 return_eigenvectors=False))
         gap = lam[k] - lam[k - 1] > 1e-6 * abs(lam[k])
-        counts.append(_count_below(A, M, 0.5 * (lam[k - 1] + lam[k])) if gap else -1)
+        counts.append(count_eigenvalues_below(A, M, 0.5 * (lam[k - 1] + lam[k])) if gap else -1)
         if counts[-1] == k:
             return lam[:k]
     raise RuntimeError(f"eigsh kept missing eigenvalues: inertia counts {counts}, expected {k}")

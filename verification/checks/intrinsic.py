@@ -35,6 +35,8 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import edge_incidence
+
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, Result
 from .convergence import MIN_LEVELS, fit_rate
@@ -52,15 +54,10 @@ def provider(impl):
 
 def _edges(F):
     """Canonical edges (sorted pairs, lexicographic), face_edges (nF, 3) (local edge k opposite
-    corner k) and face_edge_signs (+1 where the face walks the edge from low to high)."""
-    a = np.roll(F, -1, axis=1)
-    b = np.roll(F, -2, axis=1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo * (F.max() + 1) + hi
-    uniq, inv = np.unique(key.ravel(), return_inverse=True)
-    n = F.max() + 1
-    E = np.stack([uniq // n, uniq % n], 1)
-    return E, inv.reshape(F.shape), np.where(a < b, 1.0, -1.0)
+    corner k) and face_edge_signs (+1 where the face walks the edge from low to high): the
+    numbering convention of the protocol, :func:`refimpl.topology.edge_incidence`."""
+    inc = edge_incidence(F, int(F.max()) + 1)
+    return inc.edges, inc.face_edges, inc.face_edge_signs
 
 
 def _heron(l):
