@@ -11,6 +11,8 @@ from refimpl import TriMesh, families
 from refimpl import edge as E
 from refimpl.edge.laplacian import boundary_flux, integrated_codifferential
 
+from _zoo import jitter  # tests/ is on sys.path
+
 
 def _kernel_dim(M, rtol=1e-10):
     w = np.linalg.eigvalsh(M.toarray())
@@ -151,15 +153,7 @@ def test_free_conditions_are_not_decomposition_conditions(bc):
 def _jitter(m, amount, planar=True, seed=0):
     """Move vertices by ``amount`` × mean edge length (uniform, seeded): interior vertices in
     the plane for flat meshes, all vertices in 3D otherwise. Breaks the mesh symmetries."""
-    rng = np.random.default_rng(seed)
-    V = np.asarray(m.V).copy()
-    h = np.linalg.norm(m.edge_vectors, axis=1).mean()
-    move = ~np.asarray(m.is_boundary_vertex) if planar else np.ones(len(V), bool)
-    d = rng.uniform(-1.0, 1.0, size=(int(move.sum()), 3))
-    if planar:
-        d[:, 2] = 0.0
-    V[move] += amount * h * d
-    return TriMesh(V, np.asarray(m.F))
+    return jitter(m, amount, seed, planar=planar, law="uniform", fixed_boundary=planar)
 
 
 def _punch(m, centres, radius):

@@ -6,10 +6,11 @@ import pytest
 from refimpl import TriMesh, families
 from refimpl import edge as E
 
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
+
 EPS = np.finfo(float).eps
 
-CLOSED = {"spot.obj": 0, "decimated-knight.off": 0, "kitten.obj": 1, "eight.off": 2,
-          "3holes.off": 3, "fertility.off": 4}
+CLOSED = {name: t.genus for name, t in CLOSED_SHARED.items()}
 # (file, genus, boundary loops) -- from shared/meshes/MANIFEST.md
 WITH_BOUNDARY = {"circle.obj": (0, 1), "annulus.obj": (0, 2), "camelhead.off": (0, 1),
                  "lionstatue.obj": (3, 1)}

@@ -8,8 +8,7 @@ import scipy.sparse as sps
 from refimpl import TriMesh, families
 from refimpl import face
 
-CLOSED_SHARED = [("decimated-knight.off", 0), ("kitten.obj", 1), ("eight.off", 2),
-                 ("3holes.off", 3), ("fertility.off", 4)]
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
 
 
 def _rodrigues(v, axis, angle):
@@ -95,13 +94,13 @@ def test_vertex_holonomy_is_the_angle_defect(make):
     assert np.isnan(res[~interior]).all()
 
 
-@pytest.mark.parametrize("name,genus", CLOSED_SHARED)
-def test_holonomy_gauss_bonnet_on_shared_meshes(shared_meshes, name, genus):
+@pytest.mark.parametrize("name", CLOSED_SHARED)
+def test_holonomy_gauss_bonnet_on_shared_meshes(shared_meshes, name):
     """Holonomy ≡ κ_v (mod 2π) to round-off; the integer lifts m_v = (H_v − κ_v)/2π sum to −χ
     because Σ_v H_v = 0 exactly (each dual edge enters two loops with opposite signs) and
     Σ κ_v = 2πχ (Gauss–Bonnet)."""
     m = TriMesh.from_file(shared_meshes / name)
-    assert m.genus == genus and m.n_boundary_loops == 0
+    assert m.genus == CLOSED_SHARED[name].genus and m.n_boundary_loops == 0
     H = face.vertex_holonomy(m)
     kappa = np.asarray(m.angle_defects)
     lift = (H - kappa) / (2 * np.pi)

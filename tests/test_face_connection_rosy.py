@@ -9,8 +9,7 @@ import pytest
 from refimpl import TriMesh, families
 from refimpl import face
 
-CLOSED_SHARED = [("decimated-knight.off", 2), ("kitten.obj", 0), ("eight.off", -2),
-                 ("3holes.off", -4), ("fertility.off", -6)]
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +117,8 @@ def test_poincare_hopf_smoothest_on_a_shared_mesh(shared_meshes, n):
     """Σ index = χ for the smoothest n-field (uniform weights: the knight is not Delaunay).
     The other genera run in verification (face.poincare_hopf_smoothest) and with trivial
     connections below."""
-    name, chi = CLOSED_SHARED[0]
+    name = "decimated-knight.off"
+    chi = CLOSED_SHARED[name].chi
     m = TriMesh.from_file(shared_meshes / name)
     assert m.euler_characteristic == chi and m.n_boundary_loops == 0
     u, lam = face.smoothest_field(m, n, weights="uniform")
@@ -253,10 +253,14 @@ def test_trivial_connection_errors():
     assert issubclass(face.IndexSumError, ValueError)
 
 
-@pytest.mark.parametrize("name,chi", CLOSED_SHARED[1:])
-def test_poincare_hopf_trivial_connection_on_shared_meshes(shared_meshes, name, chi):
-    """Genus 1–4 shared meshes: a cross field (n = 4) with random valid singularities has
-    exactly those indices, and they sum to χ."""
+@pytest.mark.parametrize("name", [n for n in CLOSED_SHARED if n != "decimated-knight.off"])
+def test_poincare_hopf_trivial_connection_on_shared_meshes(shared_meshes, name):
+    """Every closed shared mesh of genus 0–4 but decimated-knight: a cross field (n = 4) with
+    random valid singularities has exactly those indices, and they sum to χ. The knight's
+    1,000 faces are too coarse for these singularities (the least-norm adjustment turns the
+    field by more than π across some dual edges, UnrepresentableSingularityError); its
+    Poincaré–Hopf is the smoothest-field test above."""
+    chi = CLOSED_SHARED[name].chi
     m = TriMesh.from_file(shared_meshes / name)
     sing = _random_singularities(m, 4, np.random.default_rng(11), 4)
     field, _ = face.trivial_connection(m, sing, 4)

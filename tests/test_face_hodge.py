@@ -9,8 +9,9 @@ from scipy.sparse.linalg import LinearOperator, eigsh, splu
 from refimpl import TriMesh, families
 from refimpl import face
 
-CLOSED = [("spot.obj", 0), ("decimated-knight.off", 0), ("kitten.obj", 1), ("eight.off", 2),
-          ("3holes.off", 3), ("fertility.off", 4)]
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
+
+CLOSED = [(name, t.genus) for name, t in CLOSED_SHARED.items()]
 # (file, load options, genus, boundary loops): harmonic dimension 2g + b - 1 for both choices
 BOUNDED = [("circle.obj", {}, 0, 1), ("annulus.obj", {}, 0, 2), ("camelhead.off", {}, 0, 1),
            ("stanford-bunny.obj", {"remove_unreferenced": True}, 0, 5)]

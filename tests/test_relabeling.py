@@ -40,35 +40,21 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-from refimpl import corpus, TriMesh, families, scalar
+from refimpl import TriMesh, families, scalar
 from refimpl import edge as E
 from refimpl import face as Fc
 from refimpl import vertex as Vx
 from refimpl.sampling import spread_faces, spread_vertices
 
 from _compare import assert_close, dense  # noqa: E402  (tests/ is on sys.path)
+from _zoo import NAMED, NAMED_CLOSED, NAMED_WITH_BOUNDARY, named  # noqa: E402
 
 EPS = np.finfo(float).eps
-SHARED = corpus.directory() or corpus.search_path()[0]
 
 
 # ---------------------------------------------------------------------------------------------
 # meshes and the relabelling maps
 # ---------------------------------------------------------------------------------------------
-
-def _jitter(mesh, amount, seed):
-    """Move every vertex by a random vector of size ``amount × h`` (no symmetry left)."""
-    rng = np.random.default_rng(seed)
-    V = np.asarray(mesh.V) + amount * mesh.mean_edge_length * rng.standard_normal(mesh.V.shape)
-    return TriMesh(V, mesh.F)
-
-
-def _jitter_planar(mesh, amount, seed):
-    rng = np.random.default_rng(seed)
-    V = np.array(mesh.V)
-    V[:, :2] += amount * mesh.mean_edge_length * rng.standard_normal((len(V), 2))
-    return TriMesh(V, mesh.F)
-
 
 @dataclass(frozen=True)
 class Relabelled:
@@ -180,27 +166,13 @@ def relabel(mesh, seed=1, *, faces=True, corners=True) -> Relabelled:
 
 @lru_cache(maxsize=None)
 def case(name) -> Relabelled:
-    if name == "sphere":
-        m = _jitter(families.icosphere(2), 0.08, 3)
-    elif name == "disk":
-        m = _jitter_planar(families.flat_disk(4), 0.1, 4)
-    elif name == "torus":
-        m = _jitter(families.torus(1.0, 0.4, 12, 8), 0.05, 5)
-    elif name == "genus2":
-        m = _jitter(families.genus2(0.4), 0.03, 6)
-    elif name == "annulus":
-        m = _jitter_planar(families.annulus(0.5, 1.0, 4), 0.1, 7)
-    elif name == "knight":
-        m = TriMesh.from_file(SHARED / "decimated-knight.off")
-    else:  # pragma: no cover
-        raise KeyError(name)
-    return relabel(m)
+    return relabel(named(name))
 
 
-ALL = ["sphere", "disk", "torus", "genus2", "annulus", "knight"]
+ALL = list(NAMED)
 SMALL = ["sphere", "disk", "torus", "annulus"]
-CLOSED = ["sphere", "torus", "genus2", "knight"]
-WITH_BOUNDARY = ["disk", "annulus"]
+CLOSED = list(NAMED_CLOSED)
+WITH_BOUNDARY = list(NAMED_WITH_BOUNDARY)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -94,3 +94,17 @@ def test_moebius_quads_are_fan_triangulated_with_warning(shared_meshes):
     assert F.shape == (448, 3)
     _, F_tri = refimpl.io.read_mesh(shared_meshes / "moebius_tri.obj")
     np.testing.assert_array_equal(F, F_tri)  # the manifest's derivation: (v0,v1,v2),(v0,v2,v3)
+
+
+def test_the_suites_manifest_table_agrees_with_this_one():
+    """Two transcriptions of MANIFEST.md exist: ``VALID`` here and the verification suite's
+    ``SHARED_MESHES`` (which ``tests/_zoo.py`` groups into ``CLOSED_SHARED``); they must say the
+    same, mesh by mesh, so that a typo in either is caught without loading anything."""
+    from verification.corpus import INVALID_SHARED_MESHES, SHARED_MESHES
+
+    assert set(SHARED_MESHES) == set(VALID)
+    assert set(INVALID_SHARED_MESHES) == set(INVALID) - {n for n, v in VALID.items() if v[0]}
+    for name, (options, chi, genus, loops, comps) in VALID.items():
+        t = SHARED_MESHES[name].expected
+        assert (t.chi, t.genus, t.boundary_loops, t.components) == (chi, sum(genus), loops, comps), name
+        assert SHARED_MESHES[name].load_options == options, name

@@ -60,16 +60,16 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-from refimpl import corpus, TriMesh, ZeroAreaFaceError, TriangleInequalityError, families, scalar
+from refimpl import TriMesh, ZeroAreaFaceError, TriangleInequalityError, families, scalar
 from refimpl import edge as E
 from refimpl import face as Fc
 from refimpl import vertex as Vx
 from refimpl.sampling import spread_faces, spread_vertices
 
 from _compare import assert_close, dense  # noqa: E402  (tests/ is on sys.path)
+from _zoo import NAMED, named  # noqa: E402
 
 EPS = np.finfo(float).eps
-SHARED = corpus.directory() or corpus.search_path()[0]
 SCALES = [1e-6, 1e-3, 1e3, 1e6]
 MACHINE = 200 * EPS  # assembled operators: sums of a few dozen rounded terms per entry
 T_SIZE = 1e3
@@ -79,29 +79,9 @@ T_SIZE = 1e3
 # meshes
 # ---------------------------------------------------------------------------------------------
 
-def _jitter(mesh, amount, seed, planar=False):
-    rng = np.random.default_rng(seed)
-    V = np.array(mesh.V)
-    k = 2 if planar else 3
-    V[:, :k] += amount * mesh.mean_edge_length * rng.standard_normal((len(V), k))
-    return TriMesh(V, mesh.F)
-
-
-@lru_cache(maxsize=None)
 def base(name) -> TriMesh:
-    if name == "sphere":
-        return _jitter(families.icosphere(2), 0.08, 3)
-    if name == "disk":
-        return _jitter(families.flat_disk(4), 0.1, 4, planar=True)
-    if name == "torus":
-        return _jitter(families.torus(1.0, 0.4, 12, 8), 0.05, 5)
-    if name == "genus2":
-        return _jitter(families.genus2(0.4), 0.03, 6)
-    if name == "annulus":
-        return _jitter(families.annulus(0.5, 1.0, 4), 0.1, 7, planar=True)
-    if name == "knight":
-        return TriMesh.from_file(SHARED / "decimated-knight.off")
-    raise KeyError(name)  # pragma: no cover
+    """The named generic mesh of the zoo (``tests/_zoo.py``)."""
+    return named(name)
 
 
 @lru_cache(maxsize=None)
@@ -132,7 +112,7 @@ def motion_rtol(name):
     return 50 * T_SIZE * EPS / float(np.asarray(base(name).edge_lengths).min())
 
 
-ALL = ["sphere", "disk", "torus", "genus2", "annulus", "knight"]
+ALL = list(NAMED)
 SMALL = ["sphere", "disk", "annulus", "torus"]
 
 

@@ -6,6 +6,8 @@ import pytest
 from refimpl import TriMesh, families, vertex
 from refimpl.vertex.frames import vertex_to_world, world_to_vertex
 
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
+
 
 def test_rescale_factors_close_every_interior_fan():
     m = families.icosphere(2)
@@ -81,8 +83,7 @@ def test_face_holonomy_equals_lifted_curvature_and_gauss_bonnet(make):
 
 
 def test_curvature_sums_to_2pi_chi_on_closed_shared_meshes(shared_meshes):
-    for name, chi in [("spot.obj", 2), ("kitten.obj", 0), ("eight.off", -2),
-                      ("fertility.off", -6)]:
+    for name, chi in ((name, t.chi) for name, t in CLOSED_SHARED.items()):
         m = TriMesh.from_file(shared_meshes / name)
         assert m.euler_characteristic == chi
         K = vertex.face_curvature(m)

@@ -7,6 +7,8 @@ import pytest
 
 from refimpl import TriMesh, families, vertex
 
+from _zoo import CLOSED_SHARED  # tests/ is on sys.path
+
 
 def _planar_power_field(m, w, n):
     """Vertex-frame power values of the planar n-field whose power in the global (x, y) frame
@@ -58,8 +60,7 @@ def test_poincare_hopf_for_smoothest_fields_on_a_shared_mesh(shared_meshes):
         assert all(n % x.denominator == 0 for x in idx)
 
 
-@pytest.mark.parametrize("name,chi", [("spot.obj", 2), ("kitten.obj", 0), ("eight.off", -2),
-                                      ("3holes.off", -4), ("fertility.off", -6)])
+@pytest.mark.parametrize("name,chi", [(name, t.chi) for name, t in CLOSED_SHARED.items()])
 def test_poincare_hopf_for_any_nonvanishing_field_on_shared_meshes(shared_meshes, name, chi):
     """Σ index = χ is topological: it holds for every field that vanishes at no vertex, here
     random ones (many singularities of both signs), for n = 1, 2, 4, 6."""
