@@ -43,7 +43,7 @@ def test_tetrahedron_two_plus_one_vectors_hand_solved(tet):
     m = tet
     assert [tuple(e) for e in np.asarray(m.edges)] == [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
     np.testing.assert_allclose(m.angle_defects, np.pi, atol=8 * EPS)
-    r = face.trivial_connection_solve(m, {0: 1, 1: 1}, 1)
+    r = face.trivial_connection_solve(m, singularities={0: 1, 1: 1}, n=1)
     h = -np.pi / 2
     np.testing.assert_allclose(r.adjustment, [0, h, h, h, h, 0], atol=1e-14)
     assert r.norm_sq == pytest.approx(np.pi ** 2, rel=1e-14)
@@ -51,7 +51,7 @@ def test_tetrahedron_two_plus_one_vectors_hand_solved(tet):
     assert r.max_abs == pytest.approx(np.pi / 2, rel=1e-14)
     assert r.generators.cycles.shape[1] == 0 and r.winding.shape == (0,)
     assert list(face.singularity_index(m, r.field, 1)) == [1, 1, 0, 0]
-    field, adj = face.trivial_connection(m, {0: 1, 1: 1})
+    field, adj = face.trivial_connection(m, singularities={0: 1, 1: 1})
     np.testing.assert_array_equal(adj, r.adjustment)
     np.testing.assert_allclose(np.linalg.norm(field, axis=1), 1.0, atol=4 * EPS)
 
@@ -60,7 +60,8 @@ def test_tetrahedron_line_field_needs_no_adjustment(tet):
     """n = 2 with index ½ at all four vertices: 2π·½ − κ_v = 0 at every vertex, so φ = 0 and
     the line field is parallel for the Levi-Civita connection itself — four +½ singularities
     summing to χ = 2 (the classical line field of the tetrahedron)."""
-    r = face.trivial_connection_solve(tet, {v: Fraction(1, 2) for v in range(4)}, 2)
+    sing = {v: Fraction(1, 2) for v in range(4)}
+    r = face.trivial_connection_solve(tet, singularities=sing, n=2)
     assert np.abs(r.adjustment).max() <= 1e-14
     assert list(face.singularity_index(tet, r.field, 2)) == [Fraction(1, 2)] * 4
 
@@ -70,7 +71,7 @@ def test_tetrahedron_index_sum_is_poincare_hopf(tet):
     for sing, n, total in [({0: 1}, 1, 1), ({0: 1, 1: 1, 2: 1}, 1, 3),
                            ({v: Fraction(1, 4) for v in range(4)}, 4, 1), ({}, 1, 0)]:
         with pytest.raises(face.IndexSumError) as e:
-            face.trivial_connection(tet, sing, n)
+            face.trivial_connection(tet, singularities=sing, n=n)
         assert e.value.total == total and e.value.chi == 2 and e.value.component is None
         assert "χ = 2" in str(e.value)
         assert isinstance(e.value, face.SingularityError) and isinstance(e.value, ValueError)
@@ -104,7 +105,7 @@ def test_field_is_parallel_across_every_dual_edge(name, n):
     frames, from the world vectors), not on the solver's angles."""
     m = named(name)
     sing = _two_singularities(m, n)
-    r = face.trivial_connection_solve(m, sing, n)
+    r = face.trivial_connection_solve(m, singularities=sing, n=n)
     z = face.to_complex(m, r.field)
     assert np.abs(np.abs(z) - 1).max() <= 1e-14
     ef = np.asarray(m.edge_faces)[face.interior_edges(m)]
@@ -120,7 +121,7 @@ def test_holonomy_around_each_vertex_is_the_prescribed_index(name, n):
     measured index of the field is k_v wherever max|nφ| < π (checked)."""
     m = named(name)
     sing = _two_singularities(m, n)
-    r = face.trivial_connection_solve(m, sing, n)
+    r = face.trivial_connection_solve(m, singularities=sing, n=n)
     assert r.max_abs < np.pi
     k = np.zeros(m.n_vertices)
     for v, x in sing.items():
@@ -142,7 +143,8 @@ def test_prescribed_generator_holonomy_is_met_and_least_norm(n):
     m = named("torus")
     sing = _two_singularities(m, n)
     h = np.array([0.3, -0.7])
-    r = face.trivial_connection_solve(m, sing, n, generator_holonomy=h, check=False)
+    r = face.trivial_connection_solve(m, singularities=sing, n=n, generator_holonomy=h,
+                                      check=False)
     Z = face.dual_generators(m).cycles.toarray()
     rho = face.levi_civita_connection(m)
     per = 2 * np.pi / n
@@ -163,7 +165,7 @@ def test_prescribed_generator_holonomy_is_met_and_least_norm(n):
         best = min(best, float(phi @ phi))
     assert r.norm_sq <= best * (1 + 1e-9)
     # a different h is a different connection with the same vertex rows
-    r0 = face.trivial_connection_solve(m, sing, n, check=False)
+    r0 = face.trivial_connection_solve(m, singularities=sing, n=n, check=False)
     assert np.abs(r0.adjustment - r.adjustment).max() > 1e-3
     np.testing.assert_allclose(C @ r0.adjustment, C @ r.adjustment, atol=1e-10)
 
@@ -173,7 +175,7 @@ def test_adjustment_is_orthogonal_to_the_constraint_kernel():
     the exact dual 1-forms im D (dimension nF − 1: the vertex rows leave the 2g harmonic
     directions, which the generator rows remove); checked by a dense SVD, then φ ⟂ ker A."""
     m = named("torus")
-    r = face.trivial_connection_solve(m, _two_singularities(m, 1), 1)
+    r = face.trivial_connection_solve(m, singularities=_two_singularities(m, 1), n=1)
     A = np.vstack([face.vertex_incidence(m).toarray(), face.dual_generators(m).cycles.toarray().T])
     _, s, Vt = np.linalg.svd(A)
     rank = int((s > 1e-10 * s[0]).sum())
@@ -193,8 +195,8 @@ def test_unrepresentable_singularity_names_the_dual_edges():
     sing = {0: 2}
     assert (np.asarray(m.F) == 0).sum() == 5  # valence 5
     with pytest.raises(face.UnrepresentableSingularityError) as e:
-        face.trivial_connection(m, sing, 4)
-    r = face.trivial_connection_solve(m, sing, 4, check=False)
+        face.trivial_connection(m, singularities=sing, n=4)
+    r = face.trivial_connection_solve(m, singularities=sing, n=4, check=False)
     bad = np.flatnonzero(np.abs(4 * r.adjustment) >= np.pi * (1 - 1e-9))
     np.testing.assert_array_equal(np.sort(e.value.edges), bad)
     assert len(bad) > 0 and r.max_abs == pytest.approx(np.abs(4 * r.adjustment).max())
