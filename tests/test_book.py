@@ -134,7 +134,8 @@ def small_site(tmp_path_factory):
 
 def test_small_book_pages_and_manifest(small_site):
     out, build = small_site
-    for page in ("index.html", "00_primer.html", "90_fixture.html", "verification.html", "errata.html"):
+    for page in ("index.html", "00_primer.html", "90_fixture.html", "verification.html", "errata.html",
+                 "contributing.html"):
         assert (out / page).is_file(), page
     manifest = json.loads((out / "book-manifest.json").read_text())
     fx = manifest["pages"]["90_fixture.html"]

@@ -1298,6 +1298,11 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         (src_dir / "errata.md").write_text(errata, encoding="utf-8")
         extra.append(("errata", "Errata and decisions"))
         manifest_pages["errata.html"] = {"math": ecount.n, "images": 0}
+    guide = ROOT / "CONTRIBUTING.md"  # adding an operator, a check, an adapter, a chapter
+    if guide.is_file():
+        (src_dir / "contributing.md").write_text(guide.read_text(encoding="utf-8"), encoding="utf-8")
+        extra.append(("contributing", "Contributing"))
+        manifest_pages["contributing.html"] = {"math": 0, "images": 0}
     (src_dir / "index.md").write_text(render_index(pages, live, links, extra), encoding="utf-8")
     manifest_pages["index.html"] = {"math": 0, "images": 0}
     # mdBook's default 404 page repeats a heading whose self-link points into index.html.
