@@ -6,6 +6,8 @@ the right triangle p0 = (0, 0), p1 = (2, 0), p2 = (0, 1) (legs 2 and 1: the same
 along (1, 2), and on two triangles that share only a vertex; the fast forms are compared with
 the reference forms they stand for."""
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 import scipy.sparse as sps
@@ -75,7 +77,7 @@ def test_right_triangle_dual_areas_and_defects():
     area = np.array([1.0])
     np.testing.assert_allclose(G.barycentric_areas(F, area, nV), [1 / 3] * 3, atol=EPS)
     l2, cot = np.array([[5.0, 1, 4]]), np.array([[0.0, 2, 0.5]])
-    np.testing.assert_allclose(G.voronoi_areas(F, l2, cot, nV), [0.5, 0.25, 0.25], atol=2 * EPS)
+    np.testing.assert_allclose(G.circumcentric_areas(F, l2, cot, nV), [0.5, 0.25, 0.25], atol=2 * EPS)
     angles = np.array([[np.pi / 2, np.arctan(0.5), np.arctan(2.0)]])
     np.testing.assert_allclose(G.angle_defects(F, angles, np.ones(3, bool)), np.pi - angles[0],
                                atol=4 * EPS)
@@ -239,3 +241,62 @@ def test_fast_cotan_laplacian_and_vertex_pattern():
     A.sort_indices()
     np.testing.assert_array_equal(indptr, A.indptr)
     np.testing.assert_array_equal(indices, A.indices)
+
+
+# ---------------------------------------------------------------------------------------------
+# singularity specifications (refimpl.cycles), shared by the face and vertex designs
+# ---------------------------------------------------------------------------------------------
+
+def test_index_fraction_accepts_exact_multiples_of_one_over_n():
+
+    assert cycles.index_fraction(1, 1, "vertex 0") == Fraction(1)
+    assert cycles.index_fraction("-1/3", 3, "vertex 0") == Fraction(-1, 3)
+    assert cycles.index_fraction(Fraction(2, 4), 2, "vertex 0") == Fraction(1, 2)
+    # the float k/n evaluates to is accepted as k/n exactly
+    assert cycles.index_fraction(1 / 3, 3, "vertex 0") == Fraction(1, 3)
+    assert cycles.index_fraction(-0.25, 4, "face 2") == Fraction(-1, 4)
+
+
+@pytest.mark.parametrize("x, n", [(0.3333, 3), (0.5, 3), ("1/2", 3), (float("nan"), 2),
+                                  (float("inf"), 1), ("one", 1), (None, 1)])
+def test_index_fraction_refuses_what_is_not_in_the_lattice(x, n):
+    with pytest.raises(cycles.SingularityError, match="vertex 7") as info:
+        cycles.index_fraction(x, n, "vertex 7", [7])
+    assert list(info.value.faces) == [7]
+
+
+def test_parse_singularities_returns_elements_indices_and_angles_in_dict_order():
+
+    el, idx, ang = cycles.parse_singularities({4: 1, 0: (Fraction(-1, 2), 0.25)}, 2, 5,
+                                              "face", orientations=True)
+    np.testing.assert_array_equal(el, [4, 0])
+    assert el.dtype == np.int64
+    assert idx == [Fraction(1), Fraction(-1, 2)]
+    assert ang == {0: 0.25}
+
+
+@pytest.mark.parametrize("spec, kw, match", [
+    ([(0, 1)], {}, "must be a dict"),
+    ({5: 1}, {}, r"vertex 5 is not a vertex index in \[0, 5\)"),
+    ({-1: 1}, {}, "not a vertex index"),
+    ({True: 1}, {}, "not a vertex index"),
+    ({2: 1}, {"boundary": np.array([0, 0, 1, 0, 0], bool)}, "vertex 2 is on the boundary"),
+    ({1: (1, 0.5)}, {"orientations": True}, "orientation is defined for index ±1/n only"),
+    ({1: (Fraction(1, 2), float("nan"))}, {"orientations": True}, "not finite"),
+    ({1: (Fraction(1, 2), 0.1, 2)}, {"orientations": True}, r"expected \(index, angle\)"),
+])
+def test_parse_singularities_names_the_bad_entry(spec, kw, match):
+    with pytest.raises(cycles.SingularityError, match=match):
+        cycles.parse_singularities(spec, 2, 5, "vertex", **kw)
+
+
+def test_check_singularities_first_refuses_the_old_argument_order():
+    sig = "trivial_connection(mesh, singularities, n=1)"
+    cycles.check_singularities_first(sig, {0: 1}, 1)  # the documented order passes
+    cycles.check_singularities_first(sig, {}, 4)
+    with pytest.raises(TypeError, match=r"trivial_connection\(mesh, singularities, n=1\)"):
+        cycles.check_singularities_first(sig, 4, {0: 1})
+    with pytest.raises(TypeError, match="comes before n"):
+        cycles.check_singularities_first(sig, {0: 1}, {1: 1})
+    with pytest.raises(TypeError, match="comes before n"):
+        cycles.check_singularities_first(sig, np.int64(2), 1)

@@ -90,6 +90,11 @@ def test_star_checks_refuse_exactly_the_bad_entries():
         check_invertible(np.array([1.0, 1e-20]), "⋆1", tol=1e-15)
     with pytest.raises(E.IndefiniteHodgeStarError):
         check_invertible(np.array([1.0, np.nan]), "⋆1")
+    # ±inf has no usable inverse either (1/inf = 0 would silently drop the element)
+    for check in (check_positive, check_invertible):
+        for bad in (np.inf, -np.inf):
+            with pytest.raises(E.IndefiniteHodgeStarError, match=r"not finite \(elements 2\)"):
+                check(np.array([1.0, 3.0, bad]), "⋆0")
 
 
 def test_star_rounding_on_the_unit_square():

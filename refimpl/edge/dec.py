@@ -139,10 +139,22 @@ def _refuse(values, bad, tol, what, need):
         f"non-Delaunay meshes: {REMEDY}.", bad)
 
 
+def _refuse_nonfinite(values, what):
+    bad = np.flatnonzero(~np.isfinite(values))
+    if len(bad):
+        shown = ", ".join(map(str, bad[:8].tolist())) + (" ..." if len(bad) > 8 else "")
+        raise IndefiniteHodgeStarError(
+            f"{what} has {len(bad)} entries that are not finite (elements {shown}); the "
+            "element geometry overflowed: rescale the mesh (see refimpl.errors.MeshScaleError "
+            "for the range of edge lengths the kernels support).", bad)
+
+
 def check_positive(values: np.ndarray, what: str, tol=0.0) -> None:
     """Raise :class:`IndefiniteHodgeStarError` if a diagonal star has entries ``≤ tol`` (an
-    inner product is needed: entries within rounding of zero, ``|x| ≤ tol``, count as 0)."""
+    inner product is needed: entries within rounding of zero, ``|x| ≤ tol``, count as 0) or
+    entries that are not finite."""
     values = np.asarray(values)
+    _refuse_nonfinite(values, what)
     tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), values.shape)
     bad = np.flatnonzero(~(values > tol))
     if len(bad):
@@ -154,6 +166,7 @@ def check_invertible(values: np.ndarray, what: str, tol=0.0) -> None:
     rounding (``|x| ≤ tol``) or not finite: the only case in which its inverse does not exist.
     Negative entries are invertible (the adjoints are then taken in an indefinite form)."""
     values = np.asarray(values)
+    _refuse_nonfinite(values, what)
     tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), values.shape)
     bad = np.flatnonzero(~(np.abs(values) > tol))
     if len(bad):
