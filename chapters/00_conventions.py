@@ -429,6 +429,12 @@ V_emit = sp.Array(
     ]
 )
 
+# %% [markdown]
+# Each kernel is declared with the docstring a reader of `refimpl/_generated/` sees: what it
+# integrates, its shape and units, and the equation of the notes it stands for. `DERIVED`
+# keeps the integrals as derived above, for `tests/test_codegen.py`.
+
+# %%
 DERIVED = {
     "p1_stiffness": K_int.subs(to_xyz),
     "p1_mass": M_int.subs(to_xyz),

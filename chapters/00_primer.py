@@ -197,6 +197,12 @@ if CHECKS:
     assert abs(hol - 2 * np.pi * (1 - np.cos(theta)) % (2 * np.pi)) < 1e-8
     print(f"holonomy around the latitude θ = {theta}: {hol:.10f} = 2π(1 − cos θ) mod 2π")
 
+# %% [markdown]
+# The picture: the transported vector (red) along the first $0.6\pi$ of the latitude $C$,
+# and the coordinate frames at its ends $p$ and $q$, against which it turns.
+
+# %%
+if CHECKS:
     fig = plt.figure(figsize=(6.4, 5.2), dpi=100)
     ax = fig.add_subplot(projection="3d")
     uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, 40), np.linspace(0, np.pi, 20))

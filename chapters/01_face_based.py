@@ -223,6 +223,11 @@ K_emit = sp.Matrix(3, 3, lambda a, b: 2 * ev[a].dot(ev[b]) / dbl_area)
 M_emit = dbl_area / 6 * sp.eye(3)
 G_emit = sp.Matrix(3, 3, lambda k, c: -2 * n2.cross(ev[k])[c] / cc)
 
+# %% [markdown]
+# The three CR kernels as the emitter prints them, each with its docstring (shape, units,
+# equation); `DERIVED` keeps the integrals from the reference triangle for the tests.
+
+# %%
 DERIVED = {
     "cr_stiffness": K_cr_int.subs(to_xyz),
     "cr_mass": M_cr_int.subs(to_xyz),
@@ -367,6 +372,37 @@ if DEMO:
 
     from refimpl import plotting
 
+    patch = families.flat_disk(3)
+    cc = patch.V[patch.F].mean(axis=1)
+    u_p = np.stack([0.8 + cc[:, 0], 0.3 - 0.6 * cc[:, 1] + cc[:, 0], 0 * cc[:, 0]], 1)
+    interior = ~patch.is_boundary_vertex
+    v_p = int(np.flatnonzero(interior)[np.argmin(np.linalg.norm(patch.V[interior], axis=1))])
+    e_p = int(np.flatnonzero((patch.edges == v_p).any(axis=1))[0])
+    i_p, j_p = patch.edges[e_p]
+    # Eq. 8 by hand: the face that walks i -> j minus the other one, normal components
+    walks = [f for f in patch.edge_faces[e_p] if any(patch.F[f, k] == i_p and patch.F[f, (k + 1) % 3] == j_p
+                                                     for k in range(3))]
+    f_l, f_r = walks[0], next(f for f in patch.edge_faces[e_p] if f != walks[0])
+    t_p = patch.V[j_p] - patch.V[i_p]
+    n_t = np.cross([0, 0, 1.0], t_p)
+    div_e_hand = u_p[f_l] @ n_t - u_p[f_r] @ n_t
+    # Eq. 9 (with its ½, errata E1b) by hand: half the outward flux through the opposite edges
+    ring = np.flatnonzero((patch.F == v_p).any(axis=1))
+    opp = [patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 2) % 3]]
+           - patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 1) % 3]] for f in ring]
+    div_v_hand = -0.5 * sum(u_p[f] @ np.cross([0, 0, 1.0], ejk) for f, ejk in zip(ring, opp))
+    div_e = (face.divergence_edge(patch) @ u_p.ravel())[e_p]
+    div_v = (face.divergence_vertex(patch) @ u_p.ravel())[v_p]
+    print(f"edge {e_p}: Eq. 8 by hand {div_e_hand:+.12f}, refimpl {div_e:+.12f}\n"
+          f"vertex {v_p}: Eq. 9 by hand {div_v_hand:+.12f}, refimpl {div_v:+.12f}")
+    assert abs(div_e - div_e_hand) < 1e-12 and abs(div_v - div_v_hand) < 1e-12
+
+# %% [markdown]
+# Fig. 2 draws the two stencils just evaluated: the edge cell of $e_{ij}$ with the flux and
+# circulation directions of Eq. 8, and the one-ring of $v_i$ with the outward normals of Eq. 9.
+
+# %%
+if DEMO:
     def flux_figure(m, u, e, v, name):
         """Fig. 2: the edge cell of e (Eq. 8) and the one-ring of v (Eq. 9), with the face field u."""
         cen = m.V[m.F].mean(axis=1)
@@ -409,30 +445,6 @@ if DEMO:
         fig.savefig(plotting.figures_dir() / name)
         plt.close(fig)
 
-    patch = families.flat_disk(3)
-    cc = patch.V[patch.F].mean(axis=1)
-    u_p = np.stack([0.8 + cc[:, 0], 0.3 - 0.6 * cc[:, 1] + cc[:, 0], 0 * cc[:, 0]], 1)
-    interior = ~patch.is_boundary_vertex
-    v_p = int(np.flatnonzero(interior)[np.argmin(np.linalg.norm(patch.V[interior], axis=1))])
-    e_p = int(np.flatnonzero((patch.edges == v_p).any(axis=1))[0])
-    i_p, j_p = patch.edges[e_p]
-    # Eq. 8 by hand: the face that walks i -> j minus the other one, normal components
-    walks = [f for f in patch.edge_faces[e_p] if any(patch.F[f, k] == i_p and patch.F[f, (k + 1) % 3] == j_p
-                                                     for k in range(3))]
-    f_l, f_r = walks[0], next(f for f in patch.edge_faces[e_p] if f != walks[0])
-    t_p = patch.V[j_p] - patch.V[i_p]
-    n_t = np.cross([0, 0, 1.0], t_p)
-    div_e_hand = u_p[f_l] @ n_t - u_p[f_r] @ n_t
-    # Eq. 9 (with its ½, errata E1b) by hand: half the outward flux through the opposite edges
-    ring = np.flatnonzero((patch.F == v_p).any(axis=1))
-    opp = [patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 2) % 3]]
-           - patch.V[patch.F[f, (int(np.flatnonzero(patch.F[f] == v_p)[0]) + 1) % 3]] for f in ring]
-    div_v_hand = -0.5 * sum(u_p[f] @ np.cross([0, 0, 1.0], ejk) for f, ejk in zip(ring, opp))
-    div_e = (face.divergence_edge(patch) @ u_p.ravel())[e_p]
-    div_v = (face.divergence_vertex(patch) @ u_p.ravel())[v_p]
-    print(f"edge {e_p}: Eq. 8 by hand {div_e_hand:+.12f}, refimpl {div_e:+.12f}\n"
-          f"vertex {v_p}: Eq. 9 by hand {div_v_hand:+.12f}, refimpl {div_v:+.12f}")
-    assert abs(div_e - div_e_hand) < 1e-12 and abs(div_v - div_v_hand) < 1e-12
     flux_figure(patch, u_p, e_p, v_p, "01_fig2_flux_circulation.png")
 
 # %% [markdown]
@@ -707,7 +719,17 @@ if DEMO and have('eight.off', section='§4 harmonic fields of a genus-2 surface'
     assert len(H8) == 2 * eight.genus and np.abs(gram - np.eye(len(H8))).max() < 1e-12
     # scale of the operators applied to a unit field: |∇φ| ~ 1/h times an area ~ h², i.e. h
     assert max(div_h, curl_h) < 1e-12 * eight.mean_edge_length
-    plotting.draw_fields(eight, list(H8), [f"h{k}" for k in range(len(H8))], "01_harmonic_eight.png")
+    # Each harmonic field has zeros, and by Poincaré–Hopf their indices sum to χ = −2: the
+    # figure marks them (the saddles of index −1).
+    marks8, found8 = [], []
+    for h_ in H8:
+        ind8 = face.singularity_index(eight, h_, 1)
+        assert sum(ind8) == eight.euler_characteristic
+        found8.append({v: x for v, x in enumerate(ind8) if x != 0})
+        marks8.append(plotting.singularities_at(eight, found8[-1]))
+    print("singularity indices per field:", [sorted(str(x) for x in f_.values()) for f_ in found8])
+    plotting.draw_fields(eight, list(H8), [f"h{k}" for k in range(len(H8))], "01_harmonic_eight.png",
+                         singularities=marks8)
 
 # %% [markdown]
 # ## 5. The de Rham vector Laplacian (Eq. 15)
@@ -808,6 +830,13 @@ if DEMO:
             eh.append(face.norm(t_, d_.harmonic - hx) / face.norm(t_, hx))
         return hs, eh
 
+# %% [markdown]
+# The third study is spectral: the $l = 2, 3$ eigenvalue clusters $6$ and $12$ of the CR
+# Laplacian on icospheres. Then all five are run over four levels, plotted against their
+# theoretical slopes and asserted.
+
+# %%
+if DEMO:
     def cr_spectrum_study(levels):
         """Relative errors of the l = 2, 3 eigenvalue clusters of the CR Laplacian on icospheres."""
         # The eigen-solve with the suite's guard: ARPACK can miss a member of a nearly degenerate

@@ -338,7 +338,14 @@ if DEMO:
         plt.close(fig)
 
     whitney_bases_figure(disk, e_star, "02_whitney_bases.png")
-    # tangential continuity, normal jump across e_star
+
+# %% [markdown]
+# What the middle panel shows, measured: across $e_{ij}$ the basis field is tangentially
+# continuous (its tangential component integrates to 1 along the edge, from either face) and
+# its normal component jumps: Whitney 1-forms are $H(\mathrm{curl})$-conforming, not $H^1$.
+
+# %%
+if DEMO:
     t = disk.edge_vectors[e_star] / disk.edge_lengths[e_star]
     mid_b = []  # the point at a quarter of the edge, seen from each of its two faces
     i0, j0 = disk.edges[e_star]
@@ -541,6 +548,8 @@ if DEMO and have('eight.off', section='§6 Hodge decomposition on eight.off'):
 
 # %%
 if DEMO:
+    from refimpl import face
+
     def vertex_field(m, c):
         """Whitney field averaged at vertices (for drawing only), tangent to the vertex normal."""
         acc = np.zeros((m.n_vertices, 3))
@@ -554,6 +563,14 @@ if DEMO:
         acc -= np.einsum("vi,vi->v", acc, n)[:, None] * n
         return acc
 
+    def zeros_of(m, c):
+        """Singularities of the Whitney field of c (sampled at the face barycentres), indices
+        summing to χ (Poincaré–Hopf, asserted): sources, sinks and vortices +1, saddles −1."""
+        u = E.whitney(m, c, np.arange(m.n_faces), np.full((m.n_faces, 3), 1 / 3))
+        ind = face.singularity_index(m, u, 1)
+        assert sum(ind) == m.euler_characteristic
+        return plotting.singularities_at(m, {v: x for v, x in enumerate(ind) if x != 0})
+
     def streamlines(m, fields, titles, name, marks=None, strokes=(), camera=None):
         """Draw 1-forms as fields (Whitney, averaged at vertices) by LIC: refimpl.plotting."""
         return plotting.draw_fields(m, [vertex_field(m, c_) for c_ in fields], titles, name,
@@ -564,9 +581,12 @@ if DEMO:
 if DEMO and have("eight.off", section="§6 pictures on eight.off"):
     H8 = E.harmonic_basis(eight)
     streamlines(eight, list(H8.T), [f"h{k}" for k in range(4)],
-                                 "02_harmonic_eight.png")
-    streamlines(eight, [c8, dec8.exact, dec8.coexact, dec8.harmonic],
-                                 ["c", "d α", "δ β", "h"], "02_decomposition_eight.png")
+                "02_harmonic_eight.png", marks=[zeros_of(eight, h_) for h_ in H8.T])
+    parts8 = [c8, dec8.exact, dec8.coexact, dec8.harmonic]
+    marks8 = [zeros_of(eight, c_) for c_ in parts8]
+    print("singularities (count of index +1 / −1) of c, dα, δβ, h:",
+          [(int((m_[1] > 0).sum()), int((m_[1] < 0).sum())) for m_ in marks8])
+    streamlines(eight, parts8, ["c", "d α", "δ β", "h"], "02_decomposition_eight.png", marks=marks8)
 
 # %% [markdown]
 # ## 7. Rates, computed live
@@ -619,9 +639,14 @@ if DEMO:
     assert abs(rate(1) - 1) < 0.15 and abs(rate(3) - 2) < 0.15 and abs(rate(4) - 2) < 0.15
     assert table[:, 2].max() < 1e-13     # the Killing field is reproduced to rounding
 
-    # Torus of revolution (R, r) = (1, 0.4): the harmonic forms whose periods around the
-    # two generating loops are (2π, 0) and (0, 2π), i.e. the classes of dφ and dθ, have
-    # squared ⋆1-norms 4π² r/√(R²−r²) and 4π² √(R²−r²)/r.
+# %% [markdown]
+# On the torus of revolution $(R, r) = (1, 0.4)$ the harmonic forms whose periods around the
+# two generating loops are $(2\pi, 0)$ and $(0, 2\pi)$, i.e. the classes of $d\varphi$ and
+# $d\theta$, have squared $\star_1$-norms $4\pi^2 r/\sqrt{R^2-r^2}$ and $4\pi^2 \sqrt{R^2-r^2}/r$.
+# The plot then shows all five studies of this section against their theoretical slopes.
+
+# %%
+if DEMO:
     R_, r_ = 1.0, 0.4
     exact_t = np.array([4 * np.pi**2 * r_ / np.sqrt(R_**2 - r_**2),
                         4 * np.pi**2 * np.sqrt(R_**2 - r_**2) / r_])
@@ -713,14 +738,23 @@ if DEMO and have('spot.obj', 'camelhead.off', section='§8 design on spot and ca
     pair = E.design(spot, s=s2v, kind="barycentric")
     print("single source: removed mean", one.s_mean, "; pair: removed mean", pair.s_mean)
     assert abs(one.s_mean[0]) > 0.01 and abs(pair.s_mean[0]) < 1e-15   # only the unbalanced source is corrected
-    path = E.face_path(spot, int(np.argmin(spot.V[spot.F].mean(1)[:, 0])),
-                       int(np.argmax(spot.V[spot.F].mean(1)[:, 0])))
+    # The stroke runs along the flank the figure shows: between the two faces, among those
+    # facing the camera at mid height, that lie furthest apart across the picture.
+    eye_, focus_, up_ = (np.array(x) for x in plotting.upright_view(spot.V))
+    towards = (eye_ - focus_) / np.linalg.norm(eye_ - focus_)
+    cen_s = spot.V[spot.F].mean(1)
+    height = (cen_s - focus_) @ up_
+    shown = np.flatnonzero((spot.face_normals @ towards > 0.7) & (np.abs(height) < 0.15 * np.ptp(height)))
+    across = cen_s[shown] @ np.cross(up_, towards)
+    path = E.face_path(spot, int(shown[np.argmin(across)]), int(shown[np.argmax(across)]))
     stroke = E.design(spot, s=s2v, constraints=E.stroke_constraints(spot, path, weight=1e3),
                       kind="barycentric")
-    src = plotting.singularities_at(spot, {top: 1}, on="vertex")        # sources and sinks have index +1
-    both = plotting.singularities_at(spot, {top: 1, low: 1}, on="vertex")
+    # The marks are the zeros of the drawn fields: the prescribed source (and sink), index +1,
+    # and whatever else the design needs to reach χ = 2.
+    marks_s = [zeros_of(spot, x.c) for x in (one, pair, stroke)]
+    print("singularities (count of index +1 / −1):", [(int((m_[1] > 0).sum()), int((m_[1] < 0).sum())) for m_ in marks_s])
     streamlines(spot, [one.c, pair.c, stroke.c], ["single source", "source + sink", "source + sink + stroke"],
-                "02_design_spot.png", marks=[src, both, both],
+                "02_design_spot.png", marks=marks_s,
                 strokes=[[], [], [spot.V[spot.F[path]].mean(axis=1)]])
 
     camel = TriMesh.from_file(SHARED / "camelhead.off")
@@ -870,8 +904,13 @@ if DEMO:
     lam_t = np.sort(ssla.eigsh(E.hodge_laplacian_1(dk), k=1, M=S1b, sigma=-1e-3, which='LM', return_eigenvectors=False))[0]
     assert abs(lam_t - 3.390) < 0.01 * 3.390
 
-    # Off disks: exact null fields of the free stack vs the count −χ = 2g + b − 2 on
-    # jittered (symmetry-free) meshes, dense SVD; "+2" = parallel fields (flat, circumcentric).
+# %% [markdown]
+# Off disks: the exact null fields of the free stack `[⋆2^½ d1; ⋆0^-½ δ1]` (dense SVD),
+# against the count −χ = 2g + b − 2, on jittered (symmetry-free) annuli and holed tori;
+# "+2" are the parallel fields of a flat mesh with the circumcentric star.
+
+# %%
+if DEMO:
     def _jittered(m, amount, planar):
         rng = np.random.default_rng(0)
         V = np.asarray(m.V).copy()
@@ -916,10 +955,16 @@ if DEMO:
         # −χ null fields, plus the 2 parallel fields of a flat mesh with the circumcentric star
         assert got[1][0] == -chi and got[0][0] == -chi + (2 if name.startswith("annulus") else 0), name
 
-    # Fig. 9 situation: one stroke across a flat disk, the three boundary conditions. The
-    # stroke is drawn as the vector constraints Z1-Z3 of the faces along it with the curve's
-    # tangent (edge-crossing constraints alone would be ~0 here: on this nearly regular mesh
-    # a dual path crosses its edges almost at right angles, so t · p_ij ≈ 0).
+# %% [markdown]
+# The Fig. 9 situation: one stroke across a flat disk, under the three boundary conditions.
+# The stroke is drawn as the vector constraints Z1–Z3 of the faces along it with the curve's
+# tangent (edge-crossing constraints alone would be ≈ 0 here: on this nearly regular mesh a
+# dual path crosses its edges almost at right angles, so $t \cdot p_{ij} \approx 0$).
+
+# %%
+if DEMO:
+    from refimpl.edge.laplacian import boundary_flux
+
     disk = families.flat_disk(20)
     cen = disk.V[disk.F].mean(axis=1)
     near = lambda x, y: int(np.argmin(np.linalg.norm(cen - [x, y, 0.0], axis=1)))  # noqa: E731

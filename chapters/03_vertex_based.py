@@ -209,6 +209,12 @@ if DEMO:
           f" holonomy of the three edge transports {vertex.wrap_angle(rho1[t0_].sum()):.6f}")
     assert abs(vertex.wrap_angle(rho1[t0_].sum()) - K1[t0_]) < 1e-12
 
+# %% [markdown]
+# The figure draws the same connection on one face: the transitions from a vertex frame to
+# the edge and face frames, the half-edge angles $\tau$, and their circulation $K_t$.
+
+# %%
+if DEMO:
     def simplicial_connection_figure(name, K_t):
         P = np.array([[0.0, 0.0], [1.0, 0.0], [0.42, 0.8]])
         c = P.mean(axis=0)
@@ -556,6 +562,12 @@ def element(m_fun, end_fun, mid_fun, kind, wedge_fun=None):
                      [rows[1][k] / 4 + wo for k in range(3)]])
 
 
+# %% [markdown]
+# Four kinds (mass, Dirichlet, and the $\partial$ / $\bar\partial$ parts) times two branches
+# (closed form, and the series near $\Omega = 0$ where the closed form cancels) give the eight
+# kernels of `refimpl/_generated/vertex_integrals.py`, each documented with its role and branch.
+
+# %%
 corners_in = emit.ArrayInput(
     "P", P, "Corner positions, P[t, k] = V[F[t, k]], counter-clockwise seen from\noutside. Length units.")
 omega_in = emit.ArrayInput(

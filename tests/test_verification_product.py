@@ -279,6 +279,61 @@ def test_selftest_flags_seeded_defects_with_the_right_checks():
     assert not any(k.startswith("topology.") for k in rows["star0-barycentric"]["flagged_by"])
 
 
+def test_selftest_skips_only_checks_that_cannot_flag_a_defect():
+    """The self-test runs a (check, variant) for a defect only if it uses one of the defect's
+    operators: the verdicts are those of the run with every check."""
+    from verification.selftest import (DEFECTS_BY_NAME, DefectAdapter, defect_filter,
+                                       payload_from_results)
+
+    defects = tuple(DEFECTS_BY_NAME[n] for n in ("genus-ignores-boundary", "star1-missing-half",
+                                                  "boundary-vertex-as-interior"))
+    checks = select(["topology.*", "identity.*", "edge.*", "parity.cotan_laplacian"])
+    checks = [c for c in checks if c.scope == "mesh"]
+    cases = _cases(("annulus-4", "icosphere-1"))
+    ref = create_from_spec("refimpl")
+    impls = [ref] + [DefectAdapter(d) for d in defects]
+    keep = defect_filter(defects)
+    full = run_suite(cases, impls, checks, reference=ref, quick=True, progress=False)
+    cut = run_suite(cases, impls, checks, reference=ref, quick=True, progress=False,
+                    mesh_filter=keep)
+    kw = dict(quick=True, workers=1, seconds=0.0, meshes=[c.name for c in cases], n_checks=len(checks))
+    pa, pb = payload_from_results(full, defects, **kw), payload_from_results(cut, defects, **kw)
+    assert [d["flagged_by"] for d in pa["defects"]] == [d["flagged_by"] for d in pb["defects"]]
+    assert all(d["flagged"] for d in pb["defects"])
+    sig = lambda rs, impl: [(r.key, r.mesh, r.status) for r in rs if r.implementation == impl]  # noqa: E731
+    assert sig(full, "refimpl") == sig(cut, "refimpl")          # clean refimpl runs everything
+    for d in defects:                                           # a defect: a strict subset
+        name = f"defect:{d.name}"
+        assert set(sig(cut, name)) < set(sig(full, name)), name
+
+
+def test_one_run_serves_the_report_and_the_selftest(tmp_path, capsys):
+    """`--selftest`: the defects run beside the implementations under test; the self-test
+    payload equals that of `selftest`, and the report's results hold no defect."""
+    from verification.selftest import DEFECTS, run_selftest
+
+    pats = ["topology.*", "identity.gauss_bonnet", "edge.d1_d0_zero"]
+    argv = ["--family", "annulus-4", "--impl", "refimpl", "--impl", "libigl", "--no-progress",
+            "--unit-timeout", "0", "--selftest", "--selftest-json", str(tmp_path / "st.json"),
+            "--json", str(tmp_path / "v.json"), "--report", str(tmp_path)]
+    argv += [a for p in pats for a in ("--check", p)]
+    assert cli.main(argv) == 0
+    st = json.loads((tmp_path / "st.json").read_text())
+    ref = run_selftest(DEFECTS, checks=select(pats), cases=_cases(("annulus-4",)))
+    assert [d["flagged_by"] for d in st["defects"]] == [d["flagged_by"] for d in ref["defects"]]
+    assert any(d["flagged"] for d in st["defects"])
+    v = json.loads((tmp_path / "v.json").read_text())
+    assert {r["implementation"] for r in v["results"]} <= {"suite", "refimpl", "libigl"}
+    report = (tmp_path / "report.md").read_text()
+    assert "## Self-test: seeded defects" in report
+    out = capsys.readouterr().out
+    assert f"of {len(DEFECTS)} seeded defects flagged" in out
+    # usage errors, before anything runs
+    assert cli.main(["--family", "annulus-4", "--selftest-json", str(tmp_path / "x.json")]) == 2
+    assert cli.main(["--family", "annulus-4", "--impl", "libigl", "--selftest"]) == 2
+    assert "add --impl refimpl" in capsys.readouterr().err
+
+
 def test_selftest_cli_lists_defects(capsys):
     assert cli.main(["selftest", "--list"]) == 0
     out = capsys.readouterr().out.strip().splitlines()

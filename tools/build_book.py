@@ -14,8 +14,9 @@ Steps (each prints its time):
    before anything runs: a code reference that does not import, a suite check id that does not
    exist or a test file that is missing is a build error naming the chapter and the cell.
 3. *Run*, concurrently: each chapter as a notebook (Jupytext -> nbclient, one kernel process
-   per chapter, ``--jobs`` at a time), ``python -m verification --quick`` for the report page
-   and the live check results, and pytest on the test ids the markers name. A chapter whose
+   per chapter, ``--jobs`` at a time), one ``python -m verification --quick --selftest`` run
+   (``--jobs`` workers) for the report page, the self-test table and the live check results,
+   and pytest on the test ids the markers name. A chapter whose
    cell raises is a build error that names the chapter, the cell, its source line and the
    exception; the site is then not built.
 4. *Render*: markdown with the code, its printed output and its figures (PNG outputs,
@@ -29,7 +30,8 @@ Steps (each prints its time):
 5. *mdBook*: ``book.toml`` (top level) is copied next to the generated ``src/`` in the build
    folder and ``mdbook build`` writes the site to ``--out``. ``book-manifest.json`` in the site
    records per page how many math elements and images the build put there (the browser check
-   of ``tools/check_book.py`` compares against it) and the timings.
+   of ``tools/check_book.py`` compares against it), the wall times and the CPU seconds of
+   each step (``cpu``: user + system, children included).
 
 The build folder (default ``book/build/``, git-ignored) is wiped first: the book sources are
 build output and are never committed. With ``--cache DIR`` (or ``$REFIMPL_BOOK_CACHE``) executed
@@ -49,7 +51,6 @@ import inspect
 import json
 import os
 import re
-import shlex
 import shutil
 import subprocess
 import sys
@@ -398,6 +399,7 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
                             resources={"metadata": {"path": str(Path(path).resolve().parent)}},
                             on_cell_start=on_start, on_cell_executed=on_done)
     t0 = time.perf_counter()
+    cpu0 = _cpu_seconds()
     log_path = work / "kernel.log"
     try:
         # The kernel's own stdout/stderr (VTK's X11 probe, shutdown notices) go to a log file.
@@ -418,11 +420,21 @@ def execute_chapter(path: str, text: str, workdir: str, jupyter_dir: str, timeou
                 if o.get("output_type") == "error":
                     ename, evalue = o.get("ename", ename), o.get("evalue", "")
                     tb = "\n".join(o.get("traceback", []))
-        return {"ok": False, "seconds": time.perf_counter() - t0, "cell": idx,
+        return {"ok": False, "seconds": time.perf_counter() - t0, "cpu": _cpu_seconds() - cpu0, "cell": idx,
                 "cell_source": cell.source if cell is not None else "", "ename": ename, "evalue": evalue,
                 "traceback": _strip_ansi(tb)[-4000:] or _tail(log_path)}
     nb.cells.pop(0)
-    return {"ok": True, "seconds": time.perf_counter() - t0, "notebook": nbformat.writes(nb)}
+    return {"ok": True, "seconds": time.perf_counter() - t0, "cpu": _cpu_seconds() - cpu0,
+            "notebook": nbformat.writes(nb)}
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU of this process and of its reaped children (a chapter's kernel is
+    reaped by ``shutdown_kernel``, so a difference around one chapter is that chapter's CPU)."""
+    import resource
+
+    return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
+                                                  resource.getrusage(resource.RUSAGE_CHILDREN)))
 
 
 def _tail(path: Path, n: int = 3000) -> str:
@@ -1105,6 +1117,31 @@ def source_digest(*extra: str, skip: tuple[str, ...] = ()) -> str:
     return h.hexdigest()[:32]
 
 
+class Job:
+    """A subprocess whose output goes to a log file and whose CPU time (user + system, its own
+    and its descendants') is known once it has ended: it is reaped with ``os.wait4``."""
+
+    def __init__(self, argv: list[str], log_path: Path, **kw):
+        self.log_path = log_path
+        with open(log_path, "w", encoding="utf-8") as fh:
+            self.proc = subprocess.Popen(argv, stdout=fh, stderr=subprocess.STDOUT, **kw)
+        self.returncode: int | None = None
+        self.cpu = 0.0
+
+    def kill(self) -> None:
+        if self.returncode is None:
+            self.proc.kill()
+
+    def wait(self) -> str:
+        """Wait for the end; return the output."""
+        if self.returncode is None:
+            _, status, ru = os.wait4(self.proc.pid, 0)
+            self.returncode = os.waitstatus_to_exitcode(status)
+            self.proc.returncode = self.returncode
+            self.cpu = ru.ru_utime + ru.ru_stime
+        return self.log_path.read_text(encoding="utf-8", errors="replace")
+
+
 class Cache:
     """Results of chapter runs and of the verification run, keyed by :func:`source_digest`.
 
@@ -1140,7 +1177,9 @@ class Cache:
 def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, verify_args: list[str],
           timeout: int, cache: Cache | None = None) -> dict:
     t_start = time.perf_counter()
+    cpu_start = _cpu_seconds()
     timings: dict[str, float] = {}
+    cpu: dict[str, float] = {}       # CPU seconds (user + system) of each step
     out, build_dir = out.resolve(), build_dir.resolve()
     if build_dir == ROOT or ROOT.is_relative_to(build_dir) or out == ROOT or ROOT.is_relative_to(out):
         raise BuildError("--out and --build-dir must not be the repository or contain it")
@@ -1175,15 +1214,14 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
 
     # --- run everything that takes time, side by side
     vdir = build_dir / "verification"
-    vcmd = [sys.executable, "-m", "verification", "--quick", "--json", str(vdir / "verification.json"),
+    # One run serves the report page, the live check results of the cards and the self-test
+    # table (seeded defects, and which checks flag each): `--selftest` runs the defects beside
+    # refimpl and libigl, so clean refimpl is computed once for both, on both cores.
+    vcmd = [sys.executable, "-m", "verification", "--quick", "--selftest", "--workers", str(max(1, jobs)),
+            "--json", str(vdir / "verification.json"), "--selftest-json", str(vdir / "selftest.json"),
             "--report", str(vdir), "--no-progress", *verify_args]
     venv = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])),
                 MPLBACKEND="Agg")
-    # The self-test (seeded defects, and which checks flag each) runs first, into the same
-    # folder, so that the report the quick run writes includes its table. The compound's exit
-    # status is the quick run's.
-    stcmd = [sys.executable, "-m", "verification", "selftest", "--workers", "2", "--no-progress",
-             "--report", str(vdir), "--json", str(vdir / "selftest.json")]
     vdir.mkdir(parents=True, exist_ok=True)
     t_v = time.perf_counter()
     cache = cache or Cache(None)
@@ -1192,19 +1230,16 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         shutil.rmtree(vdir)
         shutil.copytree(vcached, vdir)
         code = int((vcached / "exit-status").read_text().strip()) if (vcached / "exit-status").is_file() else 0
-        vproc = subprocess.Popen([sys.executable, "-c", f"raise SystemExit({code})"], stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, text=True)
+        vproc = Job([sys.executable, "-c", f"raise SystemExit({code})"], build_dir / "verification.log")
         log("  verification: reusing the cached report (refimpl/ and verification/ unchanged)")
     else:
-        vproc = subprocess.Popen(["/bin/sh", "-c", f"{shlex.join(stcmd)}; {shlex.join(vcmd)}"], cwd=ROOT,
-                                 env=venv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        vproc = Job(vcmd, build_dir / "verification.log", cwd=ROOT, env=venv)
     test_nodes = sorted({n for m in all_markers for n in m.items("test")})
     tproc = None
     junit = build_dir / "tests.xml"
     if test_nodes:
-        tproc = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
-                                  f"--junitxml={junit}", *test_nodes], cwd=ROOT, env=venv,
-                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        tproc = Job([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
+                     f"--junitxml={junit}", *test_nodes], build_dir / "tests.log", cwd=ROOT, env=venv)
     jupyter_dir = write_kernelspec(build_dir)
     results: dict[str, dict] = {}
     to_run = []
@@ -1229,17 +1264,19 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                                    "ename": type(exc).__name__, "evalue": str(exc), "traceback": ""}
             r = results[c.name]
             cache.chapter_put(c, r)
-            log(f"  executed {c.rel:34s} {r['seconds']:6.1f} s  {'ok' if r['ok'] else 'FAILED'}")
+            log(f"  executed {c.rel:34s} {r['seconds']:6.1f} s {r.get('cpu', 0.0):6.1f} s CPU  {'ok' if r['ok'] else 'FAILED'}")
     if any(not r["ok"] for r in results.values()):
         for proc in (vproc, tproc):  # the build stops: do not wait for the report or the tests
             if proc is not None:
                 proc.kill()
-    vout, _ = vproc.communicate()
+    vout = vproc.wait()
     timings["verification"] = time.perf_counter() - t_v
-    log(f"  verification --quick: exit {vproc.returncode} ({timings['verification']:.1f} s)")
+    cpu["verification"] = vproc.cpu
+    log(f"  verification --quick: exit {vproc.returncode} ({timings['verification']:.1f} s, {vproc.cpu:.1f} s CPU)")
     if tproc is not None:
-        tout, _ = tproc.communicate()
-        log(f"  pytest on {len(test_nodes)} marked test(s): exit {tproc.returncode}")
+        tout = tproc.wait()
+        cpu["tests"] = tproc.cpu
+        log(f"  pytest on {len(test_nodes)} marked test(s): exit {tproc.returncode} ({tproc.cpu:.1f} s CPU)")
         if tproc.returncode not in (0, 1):
             raise BuildError(f"pytest on the marked tests failed to run (exit {tproc.returncode}):\n{tout[-3000:]}")
 
@@ -1288,7 +1325,7 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     extra: list[tuple[str, str]] = []
     manifest_pages = {f"{p.name}.html": {"math": p.math, "images": p.images} for p in pages}
     (src_dir / "verification.md").write_text(verification_page(vdir, src_dir, timings["verification"],
-                                                               ["python", "-m", "verification", "--quick", *verify_args]),
+                                                               ["python", "-m", "verification", "--quick", "--selftest", *verify_args]),
                                              encoding="utf-8")
     extra.append(("verification", "Verification report"))
     manifest_pages["verification.html"] = {"math": 0, "images": len(list(vdir.glob("*.png")))}
@@ -1320,12 +1357,14 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
         raise BuildError(f"mdbook build failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
     timings["mdbook"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_start
+    cpu["chapters"] = {c.name: results[c.name].get("cpu", 0.0) for c in chapters}
+    cpu["total"] = _cpu_seconds() - cpu_start
     manifest = {"pages": manifest_pages, "chapters": {c.name: results[c.name]["seconds"] for c in chapters},
-                "timings": timings, "verification_passed": live.verification_ok,
+                "timings": timings, "cpu": cpu, "verification_passed": live.verification_ok,
                 "markers": len(all_markers), "source_pages": len(links.files)}
     (out / "book-manifest.json").write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
     log(f"  mdbook build ({timings['mdbook']:.1f} s)")
-    log(f"book: {out}/index.html  total {timings['total']:.1f} s")
+    log(f"book: {out}/index.html  total {timings['total']:.1f} s, {cpu['total']:.1f} s CPU")
     return manifest
 
 

@@ -185,6 +185,45 @@ def check_site(site: Path, screenshot: tuple[str, Path] | None = None) -> list[s
     return problems
 
 
+#: Terms a reader of the notes searches for; the book's search must answer each with a chapter
+#: first and keep the verification report out of the first three (tests/test_book.py).
+SEARCH_PROBES = ("holonomy", "Poincaré", "Hodge decomposition", "Whitney", "Bochner",
+                 "trivial connection", "cotan")
+
+SEARCH_PROBE = r"""
+(q) => {
+  const idx = elasticlunr.Index.load(window.search.index);
+  return idx.search(q, window.search.search_options).map(r => [window.search.doc_urls[r.ref], r.score]);
+}
+"""
+
+
+def search_ranking(site: Path, terms=SEARCH_PROBES) -> dict[str, list[tuple[str, float]]]:
+    """{term: [(page#anchor, score), ...] best first}: mdBook's own search (its elasticlunr
+    index and the options of book.toml) run in headless Chromium on the built ``site``."""
+    from playwright.sync_api import sync_playwright
+
+    site = Path(site).resolve()
+    index_js = sorted(site.glob("searchindex*.js"))
+    if not index_js:
+        raise FileNotFoundError(f"{site}: no searchindex*.js (search disabled in book.toml?)")
+    httpd = serve(site)
+    base = f"http://127.0.0.1:{httpd.server_address[1]}/"
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS, headless=True)
+            page = browser.new_page()
+            page.goto(base + "index.html", wait_until="load")
+            page.add_script_tag(url=base + index_js[0].name)
+            page.wait_for_function("() => window.search && window.search.index && window.elasticlunr")
+            out = {t: [(u, float(sc)) for u, sc in page.evaluate(SEARCH_PROBE, t)] for t in terms}
+            browser.close()
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+    return out
+
+
 def _check_links(site: Path, base: str, links_of: dict[str, list[str]], ids_of: dict[str, set[str]]) -> list[str]:
     problems = []
     for rel, links in links_of.items():

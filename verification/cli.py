@@ -127,6 +127,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-coverage", type=float, default=0.0, metavar="FRACTION",
                    help="fail an implementation unless this fraction (0..1) of the operators "
                         "it provides is exercised by at least one passing check")
+    p.add_argument("--selftest", action="store_true",
+                   help="also run the self-test's seeded defects of refimpl (see `selftest "
+                        "--list`) in this run, so that clean refimpl is computed once for the "
+                        "report and the self-test: needs refimpl among the implementations; "
+                        "writes DIR/selftest.md with --report (the report includes its table) "
+                        "and FILE with --selftest-json FILE. The exit status stays that of the "
+                        "implementations under test")
+    p.add_argument("--selftest-json", metavar="FILE",
+                   help="with --selftest: write the self-test payload (refimpl-selftest/1) here")
     p.add_argument("--list", action="store_true", help="list checks, adapters, meshes; exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -302,6 +311,13 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--min-coverage {args.min_coverage}: expected a fraction in 0..1")
         impl_names = list(dict.fromkeys(args.impl or DEFAULT_IMPLS))
         factories = [factory_for(n) for n in impl_names]  # validates every spec
+        if args.selftest_json and not args.selftest:
+            raise UsageError("--selftest-json needs --selftest")
+        if args.selftest and adapters.REFERENCE not in impl_names:
+            raise UsageError(f"--selftest compares each defect with clean {adapters.REFERENCE}: "
+                             f"add --impl {adapters.REFERENCE}")
+        if args.selftest_json:
+            _output_argument("--selftest-json", args.selftest_json, directory=False)
         if args.mesh:
             _preload(cases)
     except (VerificationError, ValueError) as exc:
@@ -338,6 +354,17 @@ def main(argv: list[str] | None = None) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
     from . import corpus
 
+    run_impls, run_factories, keep, defects = impls, impl_factories, None, ()
+    if args.selftest:
+        import functools
+
+        from .selftest import DEFECTS, DefectAdapter, defect_filter, make_defect
+
+        defects = DEFECTS
+        run_impls = impls + [DefectAdapter(d) for d in defects]
+        run_factories = impl_factories + [functools.partial(make_defect, d.name) for d in defects]
+        keep = defect_filter(defects, first=len(impls))
+
     saved_table = corpus.USE_CORPUS_TABLE[0]
     if args.no_corpus_table:
         corpus.USE_CORPUS_TABLE[0] = False
@@ -349,14 +376,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if stream is not None:
         stream(setup_failures)
+    on_results = stream
+    if stream is not None and defects:
+        def on_results(rs):  # the defects' results belong to the self-test, not to this run
+            stream([r for r in rs if not r.implementation.startswith("defect:")])
+    import time
+
+    t_run = time.perf_counter()
     try:
         results = setup_failures + run_suite(
-            cases, impls, checks, reference=reference, quick=args.quick, progress=progress,
-            workers=args.workers, factories=impl_factories,
+            cases, run_impls, checks, reference=reference, quick=args.quick, progress=progress,
+            workers=args.workers, factories=run_factories, study_filter=keep, mesh_filter=keep,
             reference_factory=factory_for(adapters.REFERENCE) if reference is not None else None,
             scheduler=args.scheduler, unit_timeout=args.unit_timeout or None,
             precision=args.precision, parity_tol=args.parity_tol,
-            on_results=stream)
+            on_results=on_results)
     except SchedulerUnavailable as exc:
         print(f"refimpl-verify: error: {exc}", file=sys.stderr)
         return 2
@@ -365,6 +399,17 @@ def main(argv: list[str] | None = None) -> int:
         if stream is not None:
             stream.close()
 
+    if defects:
+        from .selftest import payload_from_results, write_outputs
+
+        st_payload = payload_from_results(
+            results, defects, quick=args.quick, workers=args.workers,
+            seconds=time.perf_counter() - t_run, meshes=[c.name for c in cases],
+            n_checks=len(checks))
+        write_outputs(st_payload, json_path=args.selftest_json, report_dir=args.report)
+        n_flagged = sum(d["flagged"] for d in st_payload["defects"])
+        print(f"selftest: {n_flagged} of {len(defects)} seeded defects flagged")
+        results = [r for r in results if not r.implementation.startswith("defect:")]
     cov = coverage(results, impls, checks, require=args.require,
                    min_coverage=args.min_coverage)
     results += cov

@@ -67,8 +67,10 @@ def _run_mesh_check(ctx: Context, check: Check, case: MeshCase, impl: Implementa
 
 
 def _mesh_unit(ctx: Context, case: MeshCase, impl: Implementation, checks: list[Check],
-               with_load: bool, *, start: int = 0, on_check=None) -> list[Result]:
-    """Load ``case`` and run every per-mesh check × variant on ``impl``.
+               with_load: bool, *, start: int = 0, on_check=None,
+               skip: frozenset = frozenset()) -> list[Result]:
+    """Load ``case`` and run every per-mesh check × variant on ``impl`` (but the pairs in
+    ``skip``, given as (check id, sorted params items)).
 
     ``start`` skips the first ``start`` (check, variant) pairs (a supervised unit resumed
     after a timeout, without its load result); ``on_check(k, check, params, out)`` is called
@@ -89,7 +91,7 @@ def _mesh_unit(ctx: Context, case: MeshCase, impl: Implementation, checks: list[
         return out
     ctx.begin_case(case)
     try:
-        for k, (check, params) in enumerate(_pairs(checks)):
+        for k, (check, params) in enumerate(_pairs(checks, skip)):
             if k < start:
                 continue
             if on_check is not None:
@@ -135,8 +137,9 @@ def _classify(rs: list[Result]) -> list[Result]:
     return rs
 
 
-def _pairs(checks: list[Check]) -> list[tuple[Check, dict]]:
-    return [(c, p) for c in checks for p in c.variants()]
+def _pairs(checks: list[Check], skip: frozenset = frozenset()) -> list[tuple[Check, dict]]:
+    return [(c, p) for c in checks for p in c.variants()
+            if not skip or (c.id, tuple(sorted(p.items()))) not in skip]
 
 
 def _not_provided(rs: list[Result]) -> list[Result]:
@@ -178,6 +181,7 @@ class _Unit:
     with_load: bool = False
     check: str = ""      # study: check id
     params: tuple = ()   # study: sorted params items
+    skip: frozenset = frozenset()  # mesh: (check id, sorted params items) pairs not to run
 
 
 # -- worker-process state (built once per process by _init_worker) ---------------------------
@@ -206,7 +210,7 @@ def _execute(unit: _Unit, impls, ctx, checks) -> list[Result]:
     impl = impls[unit.impl]
     if unit.kind == "mesh":
         return _mesh_unit(ctx, case_from_spec(unit.case), impl,
-                          [c for c in checks if c.scope == "mesh"], unit.with_load)
+                          [c for c in checks if c.scope == "mesh"], unit.with_load, skip=unit.skip)
     check = next(c for c in checks if c.id == unit.check and c.scope == "study")
     return _study_unit(ctx, check, impl, dict(unit.params))
 
@@ -386,6 +390,7 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
               factories: list[Callable[[], Implementation]] | None = None,
               reference_factory: Callable[[], Implementation] | None = None,
               study_filter: Callable[[Check, int, dict], bool] | None = None,
+              mesh_filter: Callable[[Check, int, dict], bool] | None = None,
               scheduler: str | None = None, unit_timeout: float | None = None,
               on_results: Callable[[list[Result]], None] | None = None,
               precision: str = "float64", parity_tol: float | None = None) -> list[Result]:
@@ -397,7 +402,8 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
     ``workers > 1`` needs ``factories`` (picklable zero-argument callables rebuilding
     ``impls`` in the worker processes, same order) and, if ``reference`` is not among
     ``impls``, ``reference_factory``. ``study_filter(check, impl_index, params)`` may drop
-    study units (the self-test skips studies that use none of a defect's operators).
+    study units (the self-test skips studies that use none of a defect's operators);
+    ``mesh_filter`` likewise drops (per-mesh check, variant) pairs of an implementation.
     ``scheduler`` (a Dask scheduler address) runs the same units with the same unit function
     on a ``dask.distributed`` cluster instead of local processes (``workers`` is then
     ignored; same factory requirements); raises :class:`SchedulerUnavailable` without dask.
@@ -417,22 +423,26 @@ def run_suite(cases: Iterable[MeshCase], impls: list[Implementation], checks: li
         return _run_suite(cases, impls, checks, reference=reference, quick=quick,
                           progress=progress, workers=workers, factories=factories,
                           reference_factory=reference_factory, study_filter=study_filter,
-                          scheduler=scheduler, unit_timeout=unit_timeout,
+                          mesh_filter=mesh_filter, scheduler=scheduler, unit_timeout=unit_timeout,
                           on_results=on_results)
     finally:
         profile._PROFILE.update(saved)
 
 
 def _run_suite(cases, impls, checks, *, reference, quick, progress, workers, factories,
-               reference_factory, study_filter, scheduler, unit_timeout, on_results):
+               reference_factory, study_filter, mesh_filter, scheduler, unit_timeout, on_results):
     mesh_checks = [c for c in checks if c.scope == "mesh"]
     studies = [c for c in checks if c.scope == "study"]
     cases = list(cases) if mesh_checks else []
+    skips = [frozenset() if mesh_filter is None else frozenset(
+        (c.id, tuple(sorted(p.items()))) for c, p in _pairs(mesh_checks) if not mesh_filter(c, k, p))
+        for k in range(len(impls))]
     units: list[_Unit] = []
     for ci, case in enumerate(cases):
         spec = case.spec if case.spec is not None else ("object", ci)
         for k in range(len(impls)):
-            units.append(_Unit("mesh", k, case=spec, case_index=ci, with_load=(k == 0)))
+            units.append(_Unit("mesh", k, case=spec, case_index=ci, with_load=(k == 0),
+                               skip=skips[k]))
         if not impls:
             units.append(_Unit("mesh", -1, case=spec, case_index=ci, with_load=True))
     for check in studies:
@@ -466,7 +476,7 @@ def _run_suite(cases, impls, checks, *, reference, quick, progress, workers, fac
                 if u.impl < 0:
                     return _mesh_unit(ctx, case, None, [], True)
                 return _mesh_unit(ctx, case, impls[u.impl], mesh_checks, u.with_load,
-                                  start=start, on_check=on_check)
+                                  start=start, on_check=on_check, skip=u.skip)
             check = next(c for c in studies if c.id == u.check)
             on_check(0, check, dict(u.params), [])
             return _study_unit(ctx, check, impls[u.impl], dict(u.params))
@@ -505,7 +515,8 @@ def _run_suite(cases, impls, checks, *, reference, quick, progress, workers, fac
                 if u.impl < 0:  # no implementation: only the load result
                     results[i] = _mesh_unit(ctx, case, None, [], True)
                 else:
-                    results[i] = _mesh_unit(ctx, case, impls[u.impl], mesh_checks, u.with_load)
+                    results[i] = _mesh_unit(ctx, case, impls[u.impl], mesh_checks, u.with_load,
+                                            skip=u.skip)
             else:
                 if bar is not None:
                     bar.set_postfix_str(f"{u.check} {impls[u.impl].name} {dict(u.params)}")

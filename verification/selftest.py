@@ -11,9 +11,14 @@ is skipped, flags nothing). Parity checks compare with clean refimpl and trivial
 changed operator, so flags are reported separately as *theory* (identities, topology,
 convergence: no reference needed) and *parity*.
 
-Studies (refinement sequences) are run for a defect only if they use one of its corrupted
-operators (declared by the study's ``required``/``operators``/``OPS``; a study declaring none
-is always run): the others evaluate exactly the clean refimpl code and cannot flag it.
+Checks, per-mesh and studies (refinement sequences) alike, are run for a defect only if they
+use one of its corrupted operators (declared by the check's ``required``/``operators``/``OPS``;
+a check declaring none is always run): the others evaluate exactly the clean refimpl code and
+cannot flag it.
+
+``python -m verification --quick --selftest --report DIR`` runs the defects in the same run
+as the implementations under test, so clean refimpl is computed once for both (the book's
+build does this); ``DIR/selftest.md`` and ``--selftest-json FILE`` are then written too.
 
 Exit status 0 iff every defect is flagged by at least one check; ``--json FILE`` writes
 ``{"schema": "refimpl-selftest/1", "defects": [{"name", "description", "operators",
@@ -339,34 +344,27 @@ def is_parity(check_id: str) -> bool:
     return check_id in PARITY_IDS or check_id.startswith("parity.")
 
 
-def run_selftest(defects=DEFECTS, *, quick: bool = True, workers: int = 1, cases=None,
-                 checks=None, progress: bool = False) -> dict:
-    """Run clean refimpl and every defect; return the selftest payload (see module doc)."""
-    from .adapters import create
-    from .adapters.spec import factory_for
-    from .checks import DEFAULT_CHECKS
-    from .checks.base import FAIL, PASS
-    from .corpus import default_cases
-    from .runner import run_suite
-
-    checks = list(checks or DEFAULT_CHECKS)
-    cases = list(cases if cases is not None else default_cases(quick))
-    reference = create("refimpl")
-    impls = [reference] + [DefectAdapter(d) for d in defects]
-    factories = [factory_for("refimpl")] + [functools.partial(make_defect, d.name)
-                                             for d in defects]
-
-    def study_filter(check, k, params):
-        if k == 0:
+def defect_filter(defects, first: int = 1) -> Callable:
+    """``filter(check, impl_index, params)`` for :func:`verification.runner.run_suite`: the
+    implementations from index ``first`` on are ``defects`` (in order); a check × variant is
+    run for a defect only if it uses one of the defect's operators (or declares none), since
+    otherwise it evaluates exactly the clean refimpl code and cannot flag the defect. The
+    implementations before ``first`` run everything."""
+    def keep(check, k, params):
+        if k < first:
             return True
         uses = _uses(check, params)
-        return not uses or bool(uses & set(defects[k - 1].operators))
+        return not uses or bool(uses & set(defects[k - first].operators))
+    return keep
 
-    t0 = time.perf_counter()
-    results = run_suite(cases, impls, checks, reference=reference, quick=quick,
-                        progress=progress, workers=workers, factories=factories,
-                        reference_factory=factories[0], study_filter=study_filter)
-    seconds = time.perf_counter() - t0
+
+def payload_from_results(results, defects, *, quick: bool, workers: int, seconds: float,
+                         meshes: list[str], n_checks: int) -> dict:
+    """The selftest payload (see module doc) from one run's results: clean refimpl's (the
+    implementation named ``refimpl``) and each defect's (``defect:<name>``); results of other
+    implementations in the same run are ignored."""
+    from .checks.base import FAIL, PASS
+
     clean = {(r.key, r.mesh): r.status for r in results if r.implementation == "refimpl"}
 
     def flags(r) -> bool:
@@ -394,9 +392,46 @@ def run_selftest(defects=DEFECTS, *, quick: bool = True, workers: int = 1, cases
     clean_fail = sorted({f"{r.key} on {r.mesh}" for r in results
                          if r.implementation == "refimpl" and r.status == FAIL})
     return {"schema": SELFTEST_SCHEMA, "quick": quick, "workers": workers,
-            "seconds": seconds, "meshes": [c.name for c in cases],
-            "n_checks": len(checks), "clean_refimpl_failures": clean_fail,
+            "seconds": seconds, "meshes": list(meshes),
+            "n_checks": n_checks, "clean_refimpl_failures": clean_fail,
             "all_flagged": all(r["flagged"] for r in rows), "defects": rows}
+
+
+def write_outputs(payload: dict, *, json_path: str | None = None, report_dir: str | None = None) -> str:
+    """Write ``--json FILE`` and ``--report DIR`` (``DIR/selftest.md``); return the markdown."""
+    if json_path:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(_jsonable(payload), indent=1) + "\n")
+    md = markdown(payload)
+    if report_dir:
+        Path(report_dir).mkdir(parents=True, exist_ok=True)
+        (Path(report_dir) / "selftest.md").write_text(md, encoding="utf-8")
+    return md
+
+
+def run_selftest(defects=DEFECTS, *, quick: bool = True, workers: int = 1, cases=None,
+                 checks=None, progress: bool = False) -> dict:
+    """Run clean refimpl and every defect; return the selftest payload (see module doc)."""
+    from .adapters import create
+    from .adapters.spec import factory_for
+    from .checks import DEFAULT_CHECKS
+    from .corpus import default_cases
+    from .runner import run_suite
+
+    checks = list(checks or DEFAULT_CHECKS)
+    cases = list(cases if cases is not None else default_cases(quick))
+    reference = create("refimpl")
+    impls = [reference] + [DefectAdapter(d) for d in defects]
+    factories = [factory_for("refimpl")] + [functools.partial(make_defect, d.name)
+                                             for d in defects]
+    keep = defect_filter(defects)
+    t0 = time.perf_counter()
+    results = run_suite(cases, impls, checks, reference=reference, quick=quick,
+                        progress=progress, workers=workers, factories=factories,
+                        reference_factory=factories[0], study_filter=keep, mesh_filter=keep)
+    return payload_from_results(results, defects, quick=quick, workers=workers,
+                                seconds=time.perf_counter() - t0,
+                                meshes=[c.name for c in cases], n_checks=len(checks))
 
 
 def _compact(keys: list[str]) -> str:
@@ -455,13 +490,7 @@ def main(argv: list[str]) -> int:
     defects = tuple(DEFECTS_BY_NAME[n] for n in args.defect) or DEFECTS
     payload = run_selftest(defects, quick=not args.full, workers=args.workers,
                            progress=not args.no_progress and sys.stderr.isatty())
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(_jsonable(payload), indent=1) + "\n")
-    md = markdown(payload)
-    if args.report:
-        Path(args.report).mkdir(parents=True, exist_ok=True)
-        (Path(args.report) / "selftest.md").write_text(md, encoding="utf-8")
+    md = write_outputs(payload, json_path=args.json, report_dir=args.report)
     print(md)
     return 0 if payload["all_flagged"] else 1
 

@@ -306,9 +306,23 @@ def element(operator: str, axis: int, index: int) -> str:
 
 
 def n_edges(F: np.ndarray) -> int:
-    F = np.asarray(F, dtype=np.int64)
-    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return len(np.unique(pairs, axis=0))
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    # Every operator output is validated against it, and the sort below costs ~100x the hash
+    # of F; the content is the key, so a recycled or mutated array cannot be mistaken.
+    import hashlib
+
+    key = (F.shape, hashlib.blake2b(F.tobytes(), digest_size=16).digest())
+    n = _N_EDGES.get(key)
+    if n is None:
+        pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
+        n = len(np.unique(pairs, axis=0))
+        if len(_N_EDGES) >= 16:
+            _N_EDGES.pop(next(iter(_N_EDGES)))
+        _N_EDGES[key] = n
+    return n
+
+
+_N_EDGES: dict[tuple, int] = {}
 
 
 def validate(op: Operator, value, impl_name: str, nV: int, nF: int, nE: int | None,
