@@ -272,6 +272,7 @@ def test_full_book_builds_and_every_page_passes_in_chromium(tmp_path):
         assert (out / f"{ch.stem}.html").is_file()
     assert set(manifest["chapters"]) == {c.stem for c in chapters}
     print("book build timings (s):", json.dumps(manifest["timings"]), json.dumps(manifest["chapters"]))
+    print("book build CPU seconds:", json.dumps(manifest["cpu"]))
     problems = check_book.check_site(out)
     assert problems == [], "\n".join(problems)
     # Search answers the notes' terms with a text page first (a chapter, the errata, a docs
