@@ -141,6 +141,12 @@ def test_small_book_pages_and_manifest(small_site):
     assert fx["math"] >= 3          # inline, display, the card's equation
     assert fx["images"] == 2        # matplotlib inline + the pyvista screenshot picked up from $REFIMPL_FIGURES
     assert set(manifest["chapters"]) == {"00_primer", "90_fixture"}
+    # CPU seconds per step (children included), the numbers a build-time budget is made of
+    cpu = manifest["cpu"]
+    assert set(cpu["chapters"]) == {"00_primer", "90_fixture"} and min(cpu["chapters"].values()) > 0
+    assert cpu["verification"] > 0 and cpu["total"] >= cpu["verification"] + sum(cpu["chapters"].values())
+    # one verification run served the report and the self-test table
+    assert "## Self-test: seeded defects" in (build / "verification" / "report.md").read_text()
     # the primer (a repository chapter) links its executed source as a highlighted page
     assert 'href="source/chapters/00_primer.py.html"' in (out / "00_primer.html").read_text()
     assert "Primer: the four parts" in (out / "source" / "chapters" / "00_primer.py.html").read_text()

@@ -1272,7 +1272,7 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
     vout = vproc.wait()
     timings["verification"] = time.perf_counter() - t_v
     cpu["verification"] = vproc.cpu
-    log(f"  verification --quick: exit {vproc.returncode} ({timings['verification']:.1f} s, {vproc.cpu:.1f} s CPU)")
+    log(f"  verification --quick --selftest: exit {vproc.returncode} ({timings['verification']:.1f} s, {vproc.cpu:.1f} s CPU)")
     if tproc is not None:
         tout = tproc.wait()
         cpu["tests"] = tproc.cpu
