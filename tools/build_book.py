@@ -1135,10 +1135,14 @@ class Job:
     def wait(self) -> str:
         """Wait for the end; return the output."""
         if self.returncode is None:
-            _, status, ru = os.wait4(self.proc.pid, 0)
-            self.returncode = os.waitstatus_to_exitcode(status)
-            self.proc.returncode = self.returncode
-            self.cpu = ru.ru_utime + ru.ru_stime
+            try:
+                _, status, ru = os.wait4(self.proc.pid, 0)
+            except ChildProcessError:  # reaped elsewhere: the status is known, the CPU time not
+                self.returncode = self.proc.wait()
+            else:
+                self.returncode = os.waitstatus_to_exitcode(status)
+                self.proc.returncode = self.returncode
+                self.cpu = ru.ru_utime + ru.ru_stime
         return self.log_path.read_text(encoding="utf-8", errors="replace")
 
 
