@@ -726,7 +726,8 @@ if DEMO:
 # ```
 
 # %%
-if DEMO and have('spot.obj', 'camelhead.off', section='§8 design on spot and camelhead'):
+DESIGN_MESHES = DEMO and have('spot.obj', 'camelhead.off', section='§8 design on spot and camelhead')
+if DESIGN_MESHES:
     spot = TriMesh.from_file(SHARED / "spot.obj")
     top = int(np.argmax(spot.V[:, 1]))
     low = int(np.argmin(spot.V[:, 1]))
@@ -757,6 +758,12 @@ if DEMO and have('spot.obj', 'camelhead.off', section='§8 design on spot and ca
                 "02_design_spot.png", marks=marks_s,
                 strokes=[[], [], [spot.V[spot.F[path]].mean(axis=1)]])
 
+# %% [markdown]
+# Fig. 10: on camelhead.off (a disk) one source under the five boundary conditions. The two
+# fixed-angle designs are asserted to meet their angle $\beta$ at every boundary edge.
+
+# %%
+if DESIGN_MESHES:
     camel = TriMesh.from_file(SHARED / "camelhead.off")
     cc = camel.V[camel.F].mean(axis=1)
     mid = int(np.argmin(np.linalg.norm(camel.V - camel.V.mean(0), axis=1)))
