@@ -282,7 +282,8 @@ def test_full_book_builds_and_every_page_passes_in_chromium(tmp_path):
     problems = check_book.check_site(out)
     assert problems == [], "\n".join(problems)
     # Search answers the notes' terms with a text page first (a chapter, the errata, a docs
-    # page), never with the index tables, and keeps the verification report out of the top 3.
+    # page), keeps the verification report out of the top 3 and the index page (a map of
+    # the chapters, book.toml) out of the index.
     ranking = check_book.search_ranking(out)
     for term, hits in ranking.items():
         top = [u.split("#")[0] for u, _ in hits[:3]]
@@ -290,3 +291,4 @@ def test_full_book_builds_and_every_page_passes_in_chromium(tmp_path):
         assert top and top[0] not in ("index.html", "verification.html"), (term, hits[:3])
         assert "verification.html" not in top, (term, hits[:3])
         assert any(re.fullmatch(r"\d\d_\w+\.html", p) for p in top), (term, hits[:3])
+        assert not any(u.startswith("index.html") for u, _ in hits), term
