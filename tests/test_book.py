@@ -142,6 +142,12 @@ def test_small_book_pages_and_manifest(small_site):
     assert fx["math"] >= 3          # inline, display, the card's equation
     assert fx["images"] == 2        # matplotlib inline + the pyvista screenshot picked up from $REFIMPL_FIGURES
     assert set(manifest["chapters"]) == {"00_primer", "90_fixture"}
+    # CPU seconds per step (children included), the numbers a build-time budget is made of
+    cpu = manifest["cpu"]
+    assert set(cpu["chapters"]) == {"00_primer", "90_fixture"} and min(cpu["chapters"].values()) > 0
+    assert cpu["verification"] > 0 and cpu["total"] >= cpu["verification"] + sum(cpu["chapters"].values())
+    # one verification run served the report and the self-test table
+    assert "## Self-test: seeded defects" in (build / "verification" / "report.md").read_text()
     # the primer (a repository chapter) links its executed source as a highlighted page
     assert 'href="source/chapters/00_primer.py.html"' in (out / "00_primer.html").read_text()
     assert "Primer: the four parts" in (out / "source" / "chapters" / "00_primer.py.html").read_text()
@@ -273,5 +279,17 @@ def test_full_book_builds_and_every_page_passes_in_chromium(tmp_path):
         assert (out / f"{ch.stem}.html").is_file()
     assert set(manifest["chapters"]) == {c.stem for c in chapters}
     print("book build timings (s):", json.dumps(manifest["timings"]), json.dumps(manifest["chapters"]))
+    print("book build CPU seconds:", json.dumps(manifest["cpu"]))
     problems = check_book.check_site(out)
     assert problems == [], "\n".join(problems)
+    # Search answers the notes' terms with a text page first (a chapter, the errata, a docs
+    # page), keeps the verification report out of the top 3 and the index page (a map of
+    # the chapters, book.toml) out of the index.
+    ranking = check_book.search_ranking(out)
+    for term, hits in ranking.items():
+        top = [u.split("#")[0] for u, _ in hits[:3]]
+        print(f"search {term!r}: {top}")
+        assert top and top[0] not in ("index.html", "verification.html"), (term, hits[:3])
+        assert "verification.html" not in top, (term, hits[:3])
+        assert any(re.fullmatch(r"\d\d_\w+\.html", p) for p in top), (term, hits[:3])
+        assert not any(u.startswith("index.html") for u, _ in hits), term
