@@ -59,9 +59,15 @@ DEMO = not emit.codegen_only()
 if DEMO:
     from refimpl.corpus import have
 
-    # Every measurement below runs on the corpus meshes eight.off and spot.obj (or compares
-    # with them): without them the chapter is skipped as a whole, and says so.
-    DEMO = have("eight.off", "spot.obj", section="04: every measured section")
+    # Two corpus meshes are measured: eight.off (genus 2, Delaunay) in sections 1, 3 and 5 and
+    # spot.obj (not Delaunay) in section 5. Without them those sections run on the generated
+    # genus-2 surface families.genus2(0.07), which is not Delaunay either: its face n-field is
+    # computed on its intrinsic Delaunay triangulation (chapter 02 §10) and its DEC star is the
+    # barycentric one, and it also shows the refusal of the DEC weights.
+    HAVE_EIGHT = have("eight.off", section="04 §1, §3, §5 on eight.off (run on the generated "
+                      "genus-2 surface families.genus2(0.07) instead)")
+    HAVE_SPOT = have("spot.obj", section="04 §5 on spot.obj (the non-Delaunay case is run on "
+                     "families.genus2(0.07) instead)")
 
 if DEMO:
     import os
@@ -74,7 +80,7 @@ if DEMO:
     import scipy.sparse as sps
     import scipy.sparse.linalg as ssla
 
-    from refimpl import TriMesh, families, linalg
+    from refimpl import TriMesh, families, intrinsic, linalg
     from refimpl import edge as E
     from refimpl import face, vertex
     from refimpl._generated import p1 as _p1
@@ -89,7 +95,13 @@ if DEMO:
     T_START = time.perf_counter()
     LEVELS = (1, 2, 3, 4)  # icosphere levels for every rate in this chapter
     SPHERES = {L: families.icosphere(L) for L in LEVELS}
-    EIGHT = TriMesh.from_file(MESHES / "eight.off")  # the shared genus-2 mesh (circumcentric ⋆1 > 0)
+    if HAVE_EIGHT:  # the shared genus-2 mesh (circumcentric ⋆1 > 0)
+        G2_NAME, EIGHT = "eight.off", TriMesh.from_file(MESHES / "eight.off")
+    else:
+        G2_NAME, EIGHT = "genus2(0.07)", families.genus2(0.07)
+    G2_DELAUNAY = bool(intrinsic.is_delaunay(EIGHT).all())
+    G2_STAR = "circumcentric" if G2_DELAUNAY else "barycentric"  # a ⋆1 that is positive on it
+    print(f"genus-2 mesh of sections 1, 3, 5: {G2_NAME} {EIGHT}, Delaunay: {G2_DELAUNAY}")
 
     def rate(h, err):
         """Least-squares slope of log(err) against log(h): the observed order."""
@@ -149,7 +161,7 @@ if DEMO:
 if DEMO:
     dof_rows = []
     for name, m in [*((f"icosphere({L})", SPHERES[L]) for L in LEVELS), ("icosphere(5)", families.icosphere(5)),
-                    ("eight.off", EIGHT)]:
+                    (G2_NAME, EIGHT)]:
         nV, nE, nF, chi = m.n_vertices, m.n_edges, m.n_faces, m.euler_characteristic
         assert nE == 3 * nV - 3 * chi and nF == 2 * nV - 2 * chi  # Euler + closed triangle mesh
         fields = (2 * nF, nE, 2 * nV)
@@ -550,25 +562,36 @@ if DEMO:
             out.append(sps.csr_matrix((loc.ravel(), (rows, cols)), shape=(m.n_vertices,) * 2))
         return out
 
-    def harmonic_counts(m, k_face, k_vert):
+    def harmonic_counts(m, k_face, k_vert, star="circumcentric"):
         wf = smallest_eigs(face.de_rham_laplacian(m), face.frame_mass(m), k_face)
-        we = smallest_eigs(E.hodge_laplacian_1(m), E.star1(m), k_face)
+        we = smallest_eigs(E.hodge_laplacian_1(m, star), E.star1(m, star), k_face)
         A, Mv = vertex.operators(m, 1)
         Adz, Adzb = cr_forms(m)
         bochner = abs(2 * (Adz + Adzb) - A).max() / abs(A).max()
         wv = smallest_eigs(4 * Adz, Mv, k_vert)
         return wf, we, wv, bochner
 
-    wf8, we8, wv8, b8 = harmonic_counts(EIGHT, 6, 4)
+    wf8, we8, wv8, b8 = harmonic_counts(EIGHT, 6, 4, G2_STAR)
     gap_f, gap_e = wf8[4], we8[4]
-    print("eight.off (genus 2), smallest eigenvalues:")
+    print(f"{G2_NAME} (genus 2), smallest eigenvalues:")
     print("  face Eq. 15:", wf8, "\n  edge Eq. 17:", we8, "\n  vertex 4A_∂ (complex):", wv8,
           f"\n  check 2(A_∂ + A_∂̄) = A (Bochner, closed form): {b8:.1e}")
     assert b8 < 1e-10
     assert (np.abs(wf8[:4]) < 1e-10 * gap_f).all() and wf8[4] > 0.1 * gap_f  # exactly 4 = 2g zeros
     assert (np.abs(we8[:4]) < 1e-10 * gap_e).all()
     # vertex: 2 complex (= 4 real) eigenvalues well below the rest, but not zero
-    assert wv8[1] < 0.05 * wv8[2] and wv8[0] > 1e-4 * wv8[2]
+    assert wv8[0] > 1e-4 * wv8[2]
+    if HAVE_EIGHT:
+        assert wv8[1] < 0.05 * wv8[2]
+    else:
+        # The generated surface's rim (stretched triangles where its two sheets meet) keeps the
+        # pair at about a tenth of the next eigenvalue at this size; what is asserted instead
+        # is that the pair is separated from the rest and sinks relative to it under refinement
+        # (the O(h²) rate itself is measured on the tori below, where no rim spoils it).
+        wv_coarse = harmonic_counts(families.genus2(0.1), 6, 4, G2_STAR)[2]
+        print(f"  vertex 4A_∂ on genus2(0.1): {wv_coarse}; λ2/λ3 = {wv_coarse[1] / wv_coarse[2]:.3f} "
+              f"-> {wv8[1] / wv8[2]:.3f} on {G2_NAME}")
+        assert wv8[1] < 0.2 * wv8[2] and wv8[1] / wv8[2] < wv_coarse[1] / wv_coarse[2]
 
     tor = []
     for nm in (16, 32, 64, 128):
@@ -785,9 +808,17 @@ if DEMO:
                               ylabel="|λ − 4|")
     assert R_SMOOTH[0] > 1.8 and R_SMOOTH[1] > 1.8
 
+    def face_smoothest(m):
+        """face.smoothest_field, or on a non-Delaunay mesh (the generated stand-in for eight.off)
+        the same field computed on its intrinsic Delaunay triangulation, read back as unit vectors."""
+        if bool(intrinsic.is_delaunay(m).all()):
+            return face.smoothest_field(m, N_SYM)
+        w_, lam_ = intrinsic.smoothest_field(m, N_SYM)[:2]
+        return face.from_power(m, w_, N_SYM, unit=True), lam_
+
     m = EIGHT
     area = float(np.asarray(m.face_areas).sum())
-    t_face, (u_face, l_face) = best_of(lambda: face.smoothest_field(m, N_SYM))
+    t_face, (u_face, l_face) = best_of(lambda: face_smoothest(m))
     t_vert, (u_vert, l_vert) = best_of(lambda: vertex.smoothest_field(m, N_SYM))
     load = os.getloadavg()
     idx_f = face.singularity_index(m, u_face, N_SYM)
@@ -796,7 +827,7 @@ if DEMO:
     sing_v = {int(t): x for t, x in enumerate(idx_v) if x != 0}
     for rep, sing, lam_, t_ in (("face", sing_f, l_face, t_face), ("vertex", sing_v, l_vert, t_vert)):
         hist = dict(sorted(Counter(sing.values()).items()))
-        print(f"eight.off {rep:6s}: λ·area = {lam_ * area:.4f}, {len(sing)} singularities "
+        print(f"{G2_NAME} {rep:6s}: λ·area = {lam_ * area:.4f}, {len(sing)} singularities "
               f"{ {str(k): v for k, v in hist.items()} }, Σ index = {sum(sing.values())} (χ = {m.euler_characteristic}),"
               f" {t_:.3f} s")
         assert sum(sing.values()) == Fraction(m.euler_characteristic)  # Poincaré–Hopf, exactly
@@ -813,23 +844,27 @@ if DEMO:
     assert Counter(sing_f.values()) == Counter(sing_v.values()) and dist.max() < m.mean_edge_length
     assert abs(l_face - l_vert) < 0.05 * l_vert
 
-    spot = TriMesh.from_file(MESHES / "spot.obj")
+    if HAVE_SPOT:
+        ND_NAME, spot = "spot.obj", TriMesh.from_file(MESHES / "spot.obj")
+    else:
+        ND_NAME, spot = "genus2(0.07)", EIGHT if not G2_DELAUNAY else families.genus2(0.07)
+    n_nd = int((~intrinsic.is_delaunay(spot)).sum())
     try:
         face.smoothest_field(spot, N_SYM)
         spot_face = "ran"
     except ValueError as exc:  # the dual-edge weight |e*|/|e| is undefined on non-Delaunay edges
         spot_face = f"{type(exc).__name__}: {str(exc)[:70]}…"
     t_sv, (u_sv, l_sv) = best_of(lambda: vertex.smoothest_field(spot, N_SYM), 1)
-    print(f"spot.obj (not Delaunay): face with DEC weights -> {spot_face}\n"
-          f"                         vertex -> λ·area = {l_sv * float(spot.face_areas.sum()):.4f} in {t_sv:.2f} s")
-    assert spot_face != "ran"
+    print(f"{ND_NAME} (not Delaunay, {n_nd} edges): face with DEC weights -> {spot_face}\n"
+          f"    vertex -> λ·area = {l_sv * float(spot.face_areas.sum()):.4f} in {t_sv:.2f} s")
+    assert n_nd > 0 and spot_face != "ran"
     claim("face", "pro", "generalization to n-vector fields is trivial", "I §7",
-          f"4-field on eight: {len(sing_f)} sing., Σ = χ exactly; λ → 4 at O(h^{R_SMOOTH[0]:.2f}) on spheres", True)
+          f"4-field on {G2_NAME}: {len(sing_f)} sing., Σ = χ exactly; λ → 4 at O(h^{R_SMOOTH[0]:.2f}) on spheres", True)
     claim("face", "con", "non-convex, divergent smoothness measures for RoSy fields", "I §7",
           f"not with the power-field eigenproblem: λ → 4 at O(h^{R_SMOOTH[0]:.2f}); but DEC weights refuse "
-          "non-Delaunay spot.obj", False)
+          f"non-Delaunay {ND_NAME}", False)
     claim("vertex", "pro", "generalization to n-vector fields is trivial", "III §5",
-          f"4-field on eight: {len(sing_v)} sing., Σ = χ exactly; λ → 4 at O(h^{R_SMOOTH[1]:.2f}); runs on spot.obj",
+          f"4-field on {G2_NAME}: {len(sing_v)} sing., Σ = χ exactly; λ → 4 at O(h^{R_SMOOTH[1]:.2f}); runs on {ND_NAME}",
           True)
     claim("edge", "con", "generalization to n-vector fields not studied", "II §6",
           "refimpl.edge has no n-field: nothing to measure", True)
