@@ -324,7 +324,7 @@ if DEMO:
         print(f"{r_[0]:22s} {r_[1]:9.1e} {r_[2]:9.1e} {r_[3]:9.1e}")
     # Same matrices up to round-off: relative differences a few hundred ulps at most (the CR
     # Laplacian of camelhead sums cotangents of needle triangles, hence its larger residue).
-    assert max(max(r_[1:]) for r_ in rows_par) < 1e-11
+    assert not rows_par or max(max(r_[1:]) for r_ in rows_par) < 1e-11  # none: all skipped above
 
 # %% [markdown]
 # **Averaging.** A vertex function $f$ and the edge function `(f_i + f_j)/2`

@@ -407,6 +407,7 @@ if DEMO:
         return plotting.draw_fields(m, [face.rosy_vectors(m, u, n)[:, 0]], [title], name, n=n,
                                     singularities=marks, panel_px=(560, 480))
 
+if DEMO and have('eight.off', section='§6 smoothest cross field on eight.off'):
     eight = meshes["eight.off"]
     u8, lam8 = face.smoothest_field(eight, 4)
     idx8 = face.singularity_index(eight, u8, 4)

@@ -113,6 +113,42 @@ def test_package_layout_starter_and_notebooks(package):
     assert masters >= 4 and blanked >= masters
 
 
+
+def _cells(nb):
+    return [(c.cell_type, c.source) for c in nb.cells]
+
+
+@pytest.mark.skipif(not B.have_nbgrader(), reason="nbgrader is not installed (the course extra)")
+def test_nbgrader_clear_solutions_gives_our_student_notebooks():
+    """nbgrader's own ClearSolutions, run on each chapter as Jupytext converts it, produces the
+    cells of our builder's student notebook, both through nbgrader and through the fallback line
+    filter; and the master notebooks carry valid nbgrader solution-cell metadata."""
+    import jupytext
+    from nbgrader.nbgraderformat import MetadataValidator
+    from nbgrader.preprocessors import ClearSolutions
+
+    cleared = 0
+    for p in sorted((REPO / "chapters").glob("[0-9][0-9]_*.py")):
+        theirs = jupytext.read(p, fmt="py:percent")
+        ClearSolutions(begin_solution_delimeter="### BEGIN SOLUTION",
+                       end_solution_delimeter="### END SOLUTION",
+                       enforce_metadata=False).preprocess(theirs, {})
+        n = len(theirs.cells)
+        for use in (True, False):
+            ours = B.chapter_notebook(p, use_nbgrader=use)
+            assert _cells(ours)[:n] == _cells(theirs), (p.name, use)
+        master = B.master_notebook(p)
+        MetadataValidator().validate_nb(master)
+        marked = [c for c in master.cells if c.metadata.get("nbgrader", {}).get("solution")]
+        assert len(marked) == p.read_text(encoding="utf-8").count("### BEGIN SOLUTION")
+        cleared += len(marked)
+        # the teacher's path: nbgrader itself (metadata enforced) on the master notebook
+        ClearSolutions(begin_solution_delimeter="### BEGIN SOLUTION",
+                       end_solution_delimeter="### END SOLUTION").preprocess(master, {})
+        assert _cells(master) == _cells(theirs), p.name
+    assert cleared >= 4
+
+
 # ---------------------------------------------------------------------------------- grading
 def test_blank_starter_scores_zero_never_skipped(package, tmp_path):
     js, gb = tmp_path / "g.json", tmp_path / "book.csv"

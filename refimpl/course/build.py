@@ -13,10 +13,15 @@ DIR receives
 - ``README.md`` for students, and ``course.json`` (the exercise catalogue as data).
 
 The markers are nbgrader's (``### BEGIN SOLUTION`` / ``### END SOLUTION``, replaced by
-``raise NotImplementedError()``), which otter-grader also accepts, so a teacher can feed the
-chapter sources to either tool instead. Neither is a dependency: the replacement is the
-documented marker convention, implemented here as a line filter; the notebook conversion is
-Jupytext's.
+``# YOUR CODE HERE`` / ``raise NotImplementedError()``), which otter-grader also accepts. The
+notebook conversion is Jupytext's. When nbgrader is installed (the ``course`` extra), the
+chapter notebooks are cleared by nbgrader's own ``ClearSolutions`` preprocessor, and every cell
+that held a solution carries nbgrader's solution-cell metadata, so the master notebooks
+(:func:`master_notebook`) also go through ``nbgrader generate_assignment`` unchanged. Without
+nbgrader the same replacement is done by :func:`strip_solutions`, a line filter (a test checks
+that both give the same notebooks). The starter module is a Python file, not a notebook, and is
+always made by :func:`strip_solutions`; it also validates the markers of every source first, so
+an unbalanced marker is reported with its file and line whichever tool clears it.
 """
 
 from __future__ import annotations
@@ -93,12 +98,57 @@ def _exercise_cells(chapter: str):
     return [nbformat.v4.new_markdown_cell("\n".join(md)), nbformat.v4.new_code_cell(code)]
 
 
-def chapter_notebook(path: Path):
-    """The student notebook of one chapter (a ``nbformat`` notebook)."""
+def have_nbgrader() -> bool:
+    try:
+        from nbgrader.preprocessors import ClearSolutions  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def master_notebook(path: Path):
+    """The teacher's notebook of one chapter: the Jupytext conversion of its source, with
+    nbgrader solution-cell metadata (``grade_id`` ``<chapter>-solution-<k>``) on every code
+    cell that holds a ``### BEGIN SOLUTION`` block."""
     import jupytext
 
-    text = strip_solutions(path.read_text(encoding="utf-8"), str(path.name))
+    text = path.read_text(encoding="utf-8")
+    strip_solutions(text, str(path.name))  # validates the markers, naming file and line
     nb = jupytext.reads(text, fmt="py:percent")
+    k = 0
+    for cell in nb.cells:
+        if cell.cell_type == "code" and BEGIN in [ln.strip() for ln in cell.source.splitlines()]:
+            k += 1
+            cell.metadata["nbgrader"] = {"grade": False, "grade_id": f"{path.stem}-solution-{k}",
+                                         "locked": False, "schema_version": 3,
+                                         "solution": True, "task": False}
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    return nb
+
+
+def clear_solutions(nb, use_nbgrader: bool | None = None):
+    """Replace the solution blocks of ``nb`` (in place; returned) by the nbgrader stub: with
+    nbgrader's ``ClearSolutions`` if ``use_nbgrader`` (default: if nbgrader is installed),
+    else cell by cell with :func:`strip_solutions`."""
+    if use_nbgrader is None:
+        use_nbgrader = have_nbgrader()
+    if use_nbgrader:
+        from nbgrader.preprocessors import ClearSolutions
+
+        ClearSolutions(begin_solution_delimeter=BEGIN, end_solution_delimeter=END
+                       ).preprocess(nb, {})
+        return nb
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            cell.source = strip_solutions(cell.source + "\n", f"cell {i}")[:-1]
+    return nb
+
+
+def chapter_notebook(path: Path, use_nbgrader: bool | None = None):
+    """The student notebook of one chapter (a ``nbformat`` notebook): :func:`master_notebook`
+    with its solutions cleared (:func:`clear_solutions`) and the chapter's exercises appended."""
+    nb = clear_solutions(master_notebook(path), use_nbgrader)
     nb.cells.extend(_exercise_cells(path.stem))
     nb.metadata.pop("jupytext", None)
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
