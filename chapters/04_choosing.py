@@ -34,7 +34,14 @@
 #
 # Every claim the text makes is asserted in the cell that measures it, against
 # theory (Euler's formula, a known spectrum, a convergence order), so a
-# regression breaks the book. The chapter emits no kernel: under
+# regression breaks the book. Two corpus meshes appear: `eight.off` (genus 2)
+# and `spot.obj` (not Delaunay). Without the corpus (`python -m refimpl.corpus
+# fetch` gets it) the sections using them run on the generated genus-2 surface
+# `families.genus2(0.07)` instead and the first cell says so; that surface is
+# not Delaunay, so there the face n-field is computed on its intrinsic Delaunay
+# triangulation (chapter 02 §10) and the DEC star is the barycentric one. The
+# printed numbers then differ from the ones discussed below, which are those
+# of the corpus meshes. The chapter emits no kernel: under
 # `REFIMPL_CODEGEN_ONLY=1` (what `tools/regen.py` sets) it stops after the
 # first cell.
 
