@@ -35,10 +35,9 @@
 #
 # **Prerequisites.** Linear algebra, sparse matrices in scipy; chapter 00 · Primer.
 #
-# **Time.** Reading about 31 minutes (2468 words of prose at 120 words a minute and 317
-# lines of code at 30 a minute); running it takes 40 s as a script without the mesh corpus
-# and 58 s with it (measured on a shared 2-core machine under heavy load, so an upper
-# bound).
+# **Time.** Reading about 31 minutes (2468 words of prose at 120 words a minute and 317 lines
+# of code at 30 a minute); running it takes about 12 s without the mesh corpus and 15 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E01 The consistent P1 mass matrix (6 points, §5); E02 The cotan Laplacian
 # (positive semi-definite) (8 points, §3); E03 Lumped masses: barycentric, Voronoi and

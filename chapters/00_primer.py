@@ -41,10 +41,9 @@
 # **Prerequisites.** Multivariable calculus, complex numbers; Introduction §3 of the
 # notes.
 #
-# **Time.** Reading about 12 minutes (1095 words of prose at 120 words a minute and 94
-# lines of code at 30 a minute); running it takes 47 s as a script without the mesh corpus
-# and 52 s with it (measured on a shared 2-core machine under heavy load, so an upper
-# bound).
+# **Time.** Reading about 12 minutes (1095 words of prose at 120 words a minute and 94 lines of
+# code at 30 a minute); running it takes about 22 s without the mesh corpus and 14 s with it,
+# as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** none graded in this chapter (see `docs/exercises.md`).
 

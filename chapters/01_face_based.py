@@ -45,10 +45,9 @@
 # **Prerequisites.** Chapter 00 · Conventions (P1 element, cotan Laplacian); notes Part I
 # §1–4.
 #
-# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319
-# lines of code at 30 a minute); running it takes 112 s as a script without the mesh
-# corpus and 418 s with it (measured on a shared 2-core machine under heavy load, so an
-# upper bound).
+# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319 lines
+# of code at 30 a minute); running it takes about 22 s without the mesh corpus and 45 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E06 The P1 gradient, constant per face (8 points, §2); E07 The
 # Crouzeix–Raviart gradient and the Hodge–Helmholtz decomposition (8 points, §4); E08

@@ -31,10 +31,9 @@
 #
 # **Prerequisites.** Chapter 01 · face-based fields; notes Part I §5–7.
 #
-# **Time.** Reading about 27 minutes (2291 words of prose at 120 words a minute and 247
-# lines of code at 30 a minute); running it takes 41 s as a script without the mesh corpus
-# and 111 s with it (measured on a shared 2-core machine under heavy load, so an upper
-# bound).
+# **Time.** Reading about 27 minutes (2291 words of prose at 120 words a minute and 247 lines
+# of code at 30 a minute); running it takes about 22 s without the mesh corpus and 32 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E04 The angle defect and discrete Gauss–Bonnet (6 points, §2); E09
 # Holonomy of the discrete Levi-Civita connection (6 points, §1); E10 The smoothest face

@@ -39,10 +39,9 @@
 # **Prerequisites.** Chapter 00 · Conventions; exterior calculus at the level of notes
 # Part II §1–3.
 #
-# **Time.** Reading about 40 minutes (2831 words of prose at 120 words a minute and 488
-# lines of code at 30 a minute); running it takes 178 s as a script without the mesh
-# corpus and 307 s with it (measured on a shared 2-core machine under heavy load, so an
-# upper bound).
+# **Time.** Reading about 40 minutes (2831 words of prose at 120 words a minute and 488 lines
+# of code at 30 a minute); running it takes about 29 s without the mesh corpus and 72 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E11 The exterior derivatives d0 and d1 (6 points, §5); E12 The Hodge
 # stars ⋆0, ⋆1, ⋆2 (8 points, §5). About 45 minutes each; list and hints in

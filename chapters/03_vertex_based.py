@@ -44,10 +44,9 @@
 #
 # **Prerequisites.** Chapters 00 and 01 · face connections; notes Part III.
 #
-# **Time.** Reading about 51 minutes (4264 words of prose at 120 words a minute and 472
-# lines of code at 30 a minute); running it takes 117 s as a script without the mesh
-# corpus and 387 s with it (measured on a shared 2-core machine under heavy load, so an
-# upper bound).
+# **Time.** Reading about 51 minutes (4264 words of prose at 120 words a minute and 472 lines
+# of code at 30 a minute); running it takes about 21 s without the mesh corpus and 78 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E13 The simplicial connection: curvature and connection Laplacian (8
 # points, §2); E14 A Bochner element integral: the vertex Galerkin mass (6 points, §3);

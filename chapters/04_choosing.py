@@ -51,10 +51,9 @@
 #
 # **Prerequisites.** Chapters 01–03.
 #
-# **Time.** Reading about 41 minutes (2578 words of prose at 120 words a minute and 592
-# lines of code at 30 a minute); running it takes 10 s as a script without the mesh corpus
-# and 532 s with it (measured on a shared 2-core machine under heavy load, so an upper
-# bound).
+# **Time.** Reading about 43 minutes (2661 words of prose at 120 words a minute and 626 lines
+# of code at 30 a minute); running it takes about 50 s without the mesh corpus and 75 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** none graded in this chapter (see `docs/exercises.md`).
 
