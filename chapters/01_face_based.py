@@ -45,10 +45,9 @@
 # **Prerequisites.** Chapter 00 · Conventions (P1 element, cotan Laplacian); notes Part I
 # §1–4.
 #
-# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319
-# lines of code at 30 a minute); running it takes 112 s as a script without the mesh
-# corpus and 418 s with it (measured on a shared 2-core machine under heavy load, so an
-# upper bound).
+# **Time.** Reading about 34 minutes (2839 words of prose at 120 words a minute and 319 lines
+# of code at 30 a minute); running it takes about 22 s without the mesh corpus and 45 s with
+# it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
 # **Exercises.** E06 The P1 gradient, constant per face (8 points, §2); E07 The
 # Crouzeix–Raviart gradient and the Hodge–Helmholtz decomposition (8 points, §4); E08
@@ -329,7 +328,7 @@ if DEMO:
         print(f"{r_[0]:22s} {r_[1]:9.1e} {r_[2]:9.1e} {r_[3]:9.1e}")
     # Same matrices up to round-off: relative differences a few hundred ulps at most (the CR
     # Laplacian of camelhead sums cotangents of needle triangles, hence its larger residue).
-    assert max(max(r_[1:]) for r_ in rows_par) < 1e-11
+    assert not rows_par or max(max(r_[1:]) for r_ in rows_par) < 1e-11  # none: all skipped above
 
 # %% [markdown]
 # **Averaging.** A vertex function $f$ and the edge function `(f_i + f_j)/2`
