@@ -149,6 +149,12 @@ def test_small_book_pages_and_manifest(small_site):
     assert "```eq" not in src                      # the marker became a card
     summary = (build / "src" / "SUMMARY.md").read_text()
     assert summary.index("00_primer.md") < summary.index("90_fixture.md")
+    # the adapter protocol (docs/protocol.md) is a page of the book, and the report's linked
+    # all-results table is one too (its relative link resolves there)
+    assert "(protocol.md)" in summary and (out / "protocol.html").is_file()
+    assert "The adapter protocol" in (out / "protocol.html").read_text()
+    assert "(verification/results.md)" in summary and (out / "verification" / "results.html").is_file()
+    assert 'href="verification/results.html"' in (out / "verification.html").read_text()
 
 
 def test_small_book_equation_card_is_live(small_site):

@@ -99,7 +99,11 @@ def test_cli_quick_subprocess(tmp_path):
     md = (rep / "report.md").read_text()
     assert "| implementation | pass | fail | skipped |" in md
     assert "convergence.sphere_spectrum" in md
-    assert list(rep.glob("convergence_sphere_libigl_*.png"))
+    # one sphere-spectrum plot per mass kind, the implementations overlaid on it
+    kinds = {r["params"]["kind"] for r in conv}
+    assert {p.name for p in rep.glob("convergence_sphere_*.png")} == {
+        f"convergence_sphere_{k}.png" for k in kinds}
+    assert all(f"](convergence_sphere_{k}.png)" in md for k in kinds)
 
 
 @needs_meshes

@@ -287,9 +287,16 @@ def test_report_groups_failures_by_operator_and_junit_validates(adapter_module, 
     # ... and the checks that still pass on the same operator narrow the bug down
     assert "passes on the same operator:" in section
     assert "`identity.laplacian_constant_kernel`" in section.split("passes on the same")[1]
-    # the all-results table lives in a linked file
-    assert "`results.md` next to this file" in md and "| status | check |" not in md
+    # the all-results table lives in a linked file; every file the report names is a
+    # relative link that resolves (results.md, the JUnit XML, plots)
+    assert "[results.md](results.md)" in md and "| status | check |" not in md
     assert "| status | check |" in (rep / "results.md").read_text()
+    import re
+    from urllib.parse import unquote
+
+    targets = re.findall(r"\]\((?!https?:)([^)#]+)\)", md)
+    assert "../junit.xml" in targets
+    assert targets and all((rep / unquote(t)).is_file() for t in targets), targets
     root = ET.parse(junit).getroot()
     assert root.tag == "testsuites"
     n = 0
@@ -402,3 +409,151 @@ def test_exact_arithmetic_check_counts_digits_lost_on_a_needle_triangle():
     # the worst entry is an edge of the needle face (0, 1, 4)
     assert set(out["acos"].details["worst"]["elements"]) <= {"vertex 0", "vertex 1", "vertex 4"}
     assert "exact.cotan_laplacian" not in {c.id for c in DEFAULT_CHECKS}  # opt-in
+
+
+def _needle(h):
+    """A square fan whose centre sits ``h`` above the bottom edge (slightly curved): face 0 =
+    (0, 1, 4) is a needle with a corner of 180° − 2 atan(2h); the other three are
+    well-shaped. Returns a loaded MeshCase."""
+    import numpy as np
+
+    from verification.corpus import MeshCase
+
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, h, 0]], float)
+    V[:, 2] = 0.1 * V[:, 0] * V[:, 1]
+    F = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    case = MeshCase("needle", "family", None, "", lambda: (V, F))
+    assert case.load()
+    return case
+
+
+def _parity(check, case, impl):
+    from verification.adapters import create
+    from verification.checks.base import Context
+
+    ctx = Context(create("refimpl"), False)
+    ctx.begin_case(case)
+    return check.run(ctx, case, impl, {})
+
+
+def _seeded(inner, operator, entries, rel):
+    """An implementation giving ``inner``'s ``operator`` with the chosen entries multiplied by
+    ``1 + rel`` (symmetrically): a seeded defect."""
+    from verification.adapters.base import Implementation
+
+    def method(self, V, F):
+        A = getattr(inner, operator)(V, F).tolil()
+        for i, j in entries:
+            A[i, j] *= 1 + rel
+            if i != j:
+                A[j, i] *= 1 + rel
+        return A.tocsr()
+
+    return type("Seeded", (Implementation,), {"name": "seeded",
+                                              "provides": frozenset({operator}),
+                                              operator: method})()
+
+
+def test_parity_tolerance_follows_the_conditioning_of_the_elements():
+    """§8 of issue 14: libigl's cotmatrix (lengths, then Heron) on a 179.7° needle differs
+    from refimpl by ~7e-12 — rounding, within the needle's bound 16 u κ — and passes; a 1e-9
+    defect on a well-shaped element of the same mesh, or a needle entry off by more than its
+    bound, still fails; on a well-shaped mesh nothing is relaxed."""
+    import numpy as np
+
+    from verification.adapters import create
+    from verification.checks.face import CRLaplacianParity
+    from verification.checks.parity import LaplacianParity, rounding_bounds
+    from verification.corpus import family_case, icosphere_family
+
+    pytest.importorskip("igl")
+    igl = create("libigl")
+    case = _needle(0.5 * np.tan(np.radians(0.15)))  # corner 179.7°
+    for check, op, well in ((LaplacianParity(), "cotan_laplacian", (2, 3)),
+                            (CRLaplacianParity(), "cr_laplacian", None)):
+        r = _parity(check, case, igl)
+        raw = max(r.details["rel_max"], r.details["rel_frobenius"])
+        assert raw > 1e-12 and r.details["n_within_rounding_bound"] > 0  # fixed τ: a failure
+        assert r.status == "pass", (op, r.measured, r.details)
+        assert r.details["rounding_tol_max"] < 1e-9  # a bound, not a blank cheque
+        if well is None:  # the CR edge index of the well-shaped edge (2, 3)
+            from verification.adapters.base import canonical_edges
+
+            e = int(np.flatnonzero((canonical_edges(case.F) == [2, 3]).all(axis=1))[0])
+            well = (e, e)
+        seeded = _seeded(igl, op, [well], 1e-9)
+        r = _parity(check, case, seeded)
+        assert r.status == "fail" and r.measured > 1e-10, (op, r.measured)
+    # a needle entry beyond its rounding bound fails
+    beta, _ = rounding_bounds("cotan_laplacian", case.V, case.F, 2.0 ** -53, len(case.V))
+    L = igl.cotan_laplacian(case.V, case.F)
+    rel = 4 * beta[0, 1] / abs(L[0, 1])
+    r = _parity(LaplacianParity(), case, _seeded(igl, "cotan_laplacian", [(0, 1)], rel))
+    assert r.status == "fail"
+    # well-shaped mesh: no entry relaxed, the loosest rounding tolerance far below 1e-12, and
+    # the fixed-τ verdicts: a uniform relative error 5e-13 passes, 2e-12 fails
+    ico = family_case(icosphere_family(3))
+    assert ico.load()
+    ref = create("refimpl")
+    A = ref.cotan_laplacian(ico.V, ico.F).tocoo()
+    every = list(zip(A.row.tolist(), A.col.tolist()))
+    for rel, status in ((5e-13, "pass"), (2e-12, "fail")):
+        r = _parity(LaplacianParity(), ico, _seeded(ref, "cotan_laplacian",
+                                                     [p for p in every if p[0] <= p[1]], rel))
+        assert r.status == status and r.details["n_within_rounding_bound"] == 0
+        assert r.details["rounding_tol_max"] < 1e-13
+
+
+def test_conditioned_parity_bound_holds_against_exact_arithmetic():
+    """The per-entry bound 16 u κ_ij bounds the actual error of each cotan-Laplacian entry
+    against 50-digit arithmetic (``exact.exact_entries``) on needles of 179.7° .. 179.9998°,
+    for refimpl, libigl and a cotangent through lengths and naive Heron, and is within two
+    orders of magnitude of libigl's actual error (not vacuous)."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    from verification.adapters import create
+    from verification.adapters.base import Implementation
+    from verification.checks.exact import exact_entries, worst_faces
+    from verification.checks.parity import rounding_bounds
+
+    class Heron(Implementation):
+        """Cotangents from edge lengths and the textbook Heron formula."""
+        name = "heron"
+        provides = frozenset({"cotan_laplacian"})
+
+        def cotan_laplacian(self, V, F):
+            P = V[F]
+            l = np.stack([np.linalg.norm(P[:, (k + 2) % 3] - P[:, (k + 1) % 3], axis=1)
+                          for k in range(3)], axis=1)
+            s = l.sum(axis=1) / 2
+            area = np.sqrt(s * (s - l[:, 0]) * (s - l[:, 1]) * (s - l[:, 2]))
+            I, J, W = [], [], []
+            for c in range(3):  # the three corners, vectorized over faces
+                w = (l[:, (c + 1) % 3] ** 2 + l[:, (c + 2) % 3] ** 2 - l[:, c] ** 2) / (8 * area)
+                i, j = F[:, (c + 1) % 3], F[:, (c + 2) % 3]
+                I += [i, j, i, j]
+                J += [j, i, i, j]
+                W += [-w, -w, w, w]
+            return sp.csr_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))),
+                                 shape=(len(V),) * 2)
+
+    impls = [create("refimpl"), Heron()]
+    try:
+        impls.append(create("libigl"))
+    except ImportError:
+        pass
+    worst_libigl = []
+    for h in (1.3e-3, 1e-4, 1e-6):
+        case = _needle(h)
+        V, F = case.V, case.F
+        beta, _ = rounding_bounds("cotan_laplacian", V, F, 2.0 ** -53, len(V))
+        exact = exact_entries(V, F, worst_faces(V, F))
+        assert len(exact) >= 5
+        for impl in impls:
+            L = impl.cotan_laplacian(V, F).tocsr()
+            ratio = max(abs(L[i, j] - float(val)) / beta[i, j] for (i, j), (val, _) in exact.items())
+            assert ratio <= 1.0, (impl.name, h, ratio)
+            if impl.name == "libigl":
+                worst_libigl.append(ratio)
+    assert not worst_libigl or min(worst_libigl) > 0.01

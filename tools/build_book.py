@@ -1058,7 +1058,13 @@ def verification_page(vdir: Path, src_dir: Path, seconds: float, cmd: list[str])
     (src_dir / "verification").mkdir(parents=True, exist_ok=True)
     for png in sorted(vdir.glob("*.png")):
         shutil.copy2(png, src_dir / "verification" / png.name)
-    text = re.sub(r"\]\((?!https?:|/)([^)]+\.png)\)", r"](verification/\1)", text)
+    # Every file the report links (plots, results.md, the JSON) lives beside it in vdir.
+    from urllib.parse import unquote
+
+    for name in {unquote(n) for n in re.findall(r"\]\((?!https?:|/|#)([^)/#]+)\)", text)}:
+        if (vdir / name).is_file():
+            shutil.copy2(vdir / name, src_dir / "verification" / name)
+    text = re.sub(r"\]\((?!https?:|/|#)([^)]+)\)", r"](verification/\1)", text)
     lines = text.split("\n")
     intro = (f"This page is the report of `{' '.join(cmd)}`, run by this book build "
              f"({seconds:.0f} s). The JSON it wrote is [verification/verification.json](verification/verification.json).")
@@ -1292,6 +1298,13 @@ def build(out: Path, build_dir: Path, chapter_paths: list[Path], jobs: int, veri
                                              encoding="utf-8")
     extra.append(("verification", "Verification report"))
     manifest_pages["verification.html"] = {"math": 0, "images": len(list(vdir.glob("*.png")))}
+    if (src_dir / "verification" / "results.md").is_file():  # the report links its table
+        extra.append(("verification/results", "Verification: all results"))
+    protocol = ROOT / "docs" / "protocol.md"
+    if protocol.is_file():
+        (src_dir / "protocol.md").write_text(protocol.read_text(encoding="utf-8"), encoding="utf-8")
+        extra.append(("protocol", "The adapter protocol"))
+        manifest_pages["protocol.html"] = {"math": 0, "images": 0}
     ecount = MathCounter()
     errata = errata_page(ecount)
     if errata is not None:

@@ -90,6 +90,20 @@ def render() -> str:
             "| precision | ε | parity tolerance |", "|---|---|---|"]
     for p, e in PRECISIONS.items():
         out.append(f"| {p} | {e:.3g} | {1e-12 * e / PRECISIONS['float64']:.3g} |")
+    from verification.checks import ALL_CHECKS, PARITY_IDS
+
+    out += ["", "## Parity tolerances", "",
+            "Each parity check compares the implementation's operator A with refimpl's B; τ is "
+            "the parity tolerance of the profile above. The cotangent operators' tolerance "
+            "follows the conditioning of each element (derivation: `verification/checks/"
+            "parity.py`); how many digits an implementation loses on ill-conditioned elements "
+            "is measured against exact arithmetic by the opt-in `exact.cotan_laplacian`.", "",
+            "| check | operators | tolerance |", "|---|---|---|"]
+    for c in ALL_CHECKS:
+        if c.id in PARITY_IDS:
+            ops = ", ".join(f"`{o}`" for o in dict.fromkeys(
+                o for v in c.variants() for o in sorted(c.uses(v))))
+            out.append(f"| `{c.id}` | {ops} | {_cell(c.tolerance_rule)} |")
     return "\n".join(out) + "\n"
 
 

@@ -115,7 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "accepts float32/complex64 results (default float64)")
     p.add_argument("--parity-tol", type=float, metavar="TOL",
                    help="relative tolerance of the parity checks (default 1e-12 scaled to "
-                        "--precision)")
+                        "--precision); given explicitly it applies to every entry, without the "
+                        "per-entry rounding bounds of ill-conditioned elements")
     p.add_argument("--no-corpus-table", action="store_true",
                    help="decide applicability and expected topology from each mesh itself "
                         "(computed by the suite from its faces) even for meshes the corpus "
@@ -398,7 +399,8 @@ def main(argv: list[str] | None = None) -> int:
         write_junit(payload, args.junit)
     if args.report:
         plots, note = write_plots(payload, args.report)
-        md = write_markdown(payload, args.report, plots, note)
+        md = write_markdown(payload, args.report, plots, note,
+                            files={"JSON": args.json, "JUnit XML": args.junit})
         if note:
             print(f"refimpl-verify: {note}", file=sys.stderr)
         print(f"report: {md}")

@@ -52,6 +52,12 @@ def parity_tol() -> float:
     return float(t) if t is not None else scaled(DEFAULT_PARITY_TOL)
 
 
+def parity_tol_explicit() -> bool:
+    """True if ``--parity-tol`` was given: that tolerance then applies to every entry, with no
+    relaxation by the conditioning of the elements (:mod:`verification.checks.parity`)."""
+    return _PROFILE["parity_tol"] is not None
+
+
 
 
 def accepts(dtype, canonical: str) -> bool:

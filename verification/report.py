@@ -176,8 +176,8 @@ def _safe(s: str) -> str:
 
 
 def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | None]:
-    """Sphere-spectrum plots (below) plus one log-log PNG per refinement study × implementation
-    × variant: error against h per series, the least-squares fit, and a reference line of the
+    """Sphere-spectrum plots (below) plus one log-log PNG per refinement study × variant, every
+    implementation overlaid: error against h per series, the least-squares fit, and a reference line of the
     theoretical slope through the finest level."""
     files, note = _write_sphere_plots(payload, outdir)
     if note:
@@ -193,8 +193,6 @@ def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | No
     except ImportError:
         return files, "matplotlib is not installed: convergence plots skipped"
     import numpy as np
-
-    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -227,12 +225,7 @@ def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | No
                     ax.loglog(h, e[i] * (h / h[i]) ** slope, ":", color="k",
                               label=f"reference slope {slope:g}")
                     ref_drawn = True
-        # Tick labels at the levels' h only (log-axis minor labels overlap on a narrow range)
-        ticks = sorted(set(float(f"{x:.2g}") for x in hs_all if x > 0))
-        ax.xaxis.set_major_locator(FixedLocator(ticks))
-        ax.xaxis.set_minor_locator(NullLocator())
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.set_xticks(ticks, [f"{x:.2g}" for x in ticks], rotation=30, fontsize=7)
+        _h_ticks(ax, hs_all)
         ax.set_xlabel("mean edge length h")
         ax.set_ylabel("error")
         ps = ",".join(f"{k}={v}" for k, v in params)
@@ -247,9 +240,21 @@ def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | No
     return files, None
 
 
+def _h_ticks(ax, hs) -> None:
+    """x tick labels at the levels' h only (log-axis minor labels overlap on a narrow range)."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+    ticks = sorted(set(float(f"{x:.2g}") for x in hs if x > 0))
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(ticks, [f"{x:.2g}" for x in ticks], rotation=30, fontsize=7)
+
+
 def _write_sphere_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | None]:
-    """One log-log PNG per (implementation, mass kind): cluster-mean error vs h for each l,
-    with the least-squares fit. Returns (files, note); note explains skipped plots."""
+    """One log-log PNG per mass kind, every implementation overlaid (one marker per
+    implementation, one colour per cluster l): cluster-mean error vs h with the least-squares
+    fit. Returns (files, note); note explains skipped plots."""
     groups = _convergence_groups(payload)
     if not groups:
         return [], None
@@ -264,27 +269,40 @@ def _write_sphere_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], 
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    files = []
+    by_kind: dict[str, list] = {}
     for (impl, kind), rs in sorted(groups.items()):
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
-        for r in rs:
-            d = r["details"]
-            h = np.asarray(d["h"], dtype=float)
-            err = np.asarray(d["mean_rel_error"], dtype=float)
-            (line,) = ax.loglog(h, err, "o", label=None)
-            rate = r["measured"]
-            if isinstance(rate, float):
-                fit = np.exp(d["intercept"]) * h**rate
-                ax.loglog(h, fit, "--", color=line.get_color(),
-                          label=f"l={r['params']['l']}: slope {rate:.3f} ({r['status']})")
+        by_kind.setdefault(kind, []).append((impl, rs))
+    markers = "os^vD<>"
+    files = []
+    for kind, per_impl in sorted(by_kind.items()):
+        fig, ax = plt.subplots(figsize=(6.0, 4.4))
+        colours: dict = {}
+        hs_all: list[float] = []
+        for k, (impl, rs) in enumerate(per_impl):
+            for r in rs:
+                d = r["details"]
+                h = np.asarray(d["h"], dtype=float)
+                err = np.asarray(d["mean_rel_error"], dtype=float)
+                hs_all.extend(h.tolist())
+                l = r["params"]["l"]
+                colour = colours.setdefault(l, f"C{len(colours)}")
+                ax.loglog(h, err, markers[k % len(markers)], color=colour,
+                          fillstyle="full" if k == 0 else "none", label=None)
+                rate = r["measured"]
+                if isinstance(rate, float):
+                    fit = np.exp(d["intercept"]) * h**rate
+                    ax.loglog(h, fit, "--" if k == 0 else ":", color=colour,
+                              label=f"{impl} l={l}: slope {rate:.3f} ({r['status']})")
+        _h_ticks(ax, hs_all)
         ax.set_xlabel("mean edge length h")
         ax.set_ylabel("relative error of cluster mean")
-        ax.set_title(f"unit-sphere spectrum, {impl}, mass={kind}")
+        ax.set_title(f"unit-sphere spectrum, mass={kind}\n"
+                     f"{', '.join(i for i, _ in per_impl)}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=6)
         fig.tight_layout()
-        path = outdir / f"convergence_sphere_{impl}_{kind}.png"
-        fig.savefig(path, dpi=110)
+        path = outdir / f"convergence_sphere_{_safe(kind)}.png"
+        fig.savefig(path, dpi=100)
         plt.close(fig)
         files.append(path)
     return files, None
@@ -484,8 +502,22 @@ def write_junit(payload: dict, path: str | Path) -> Path:
     return path
 
 
+def _link(path: str | Path, outdir: Path) -> str:
+    """A markdown link target for ``path`` relative to the report's folder (posix, with
+    spaces and parentheses escaped)."""
+    import os
+    from urllib.parse import quote
+
+    rel = os.path.relpath(Path(path).resolve(), outdir.resolve())
+    return quote(Path(rel).as_posix(), safe="/._-~=,+")
+
+
 def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
-                   plot_note: str | None = None) -> Path:
+                   plot_note: str | None = None,
+                   files: dict[str, str | Path] | None = None) -> Path:
+    """``outdir/report.md`` (and ``results.md``). Every file it names is a relative link:
+    the plots, ``results.md`` and ``files`` ({label: path}, e.g. the ``--json`` and
+    ``--junit`` outputs of the same run)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     env = payload["environment"]
@@ -513,9 +545,12 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
     lines += convergence_evidence(payload)
     lines += failures_by_operator(payload)
     table = write_results_table(payload, outdir)
+    others = "".join(f"; {label}: [{Path(p).name}]({_link(p, outdir)})"
+                     for label, p in (files or {}).items() if p)
     lines += ["", "## Results", "",
               f"Every result (status, measured, expected, tolerance, equation, time) is in "
-              f"`{table.name}` next to this file; machine-readable: the JSON (`--json`)."]
+              f"[{table.name}]({_link(table, outdir)}), next to this file"
+              + (others or "; machine-readable: the JSON (`--json`)") + "."]
     groups = _convergence_groups(payload)
     if groups:
         lines += ["", "## Convergence: unit-sphere spectrum", "",
@@ -540,7 +575,7 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
             lines.append("")
         for p in plots:
             if p.name.startswith("convergence_sphere_"):
-                lines.append(f"![{p.stem}]({p.name})")
+                lines.append(f"![{p.stem}]({_link(p, outdir)})")
         if plot_note:
             lines.append(f"_Note: {plot_note}_")
     study_plots = [p for p in plots if p.name.startswith("study_")]
@@ -548,7 +583,7 @@ def write_markdown(payload: dict, outdir: str | Path, plots: list[Path] = (),
         lines += ["", "## Refinement-study plots", "",
                   "Dots: measured error per level; dashed: least-squares fit; dotted: the "
                   "theoretical slope through the finest level.", ""]
-        lines += [f"![{p.stem}]({p.name})" for p in study_plots]
+        lines += [f"![{p.stem}]({_link(p, outdir)})" for p in study_plots]
     selftest = outdir / "selftest.md"
     if selftest.is_file():  # written by `selftest --report DIR` into the same directory
         lines += ["", selftest.read_text(encoding="utf-8").replace("# Self-test", "## Self-test", 1)]

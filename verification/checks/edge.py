@@ -273,6 +273,7 @@ class DecParity(_Edge):
     title = "DEC operators equal the reference"
     units = "relative difference (max of Frobenius and entrywise, to the reference's norm)"
     equation = "d0, d1, ⋆0, ⋆1, ⋆2 of impl = of refimpl (canonical edges and signs)"
+    tolerance_rule = "max(‖A − B‖_F / ‖B‖_F, max|A − B| / max|B|) ≤ τ"
 
     def variants(self):
         from ..adapters.dec import DEC_OPERATORS

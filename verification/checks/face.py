@@ -24,7 +24,7 @@ from ..adapters.base import canonical_edges
 from ..corpus import mean_edge_length
 from .base import FAIL, Check, facts, max_abs, Result, scaled
 from .convergence import RATE_TOL, fit_rate, sphere_spectrum
-from .parity import _Parity
+from .parity import CONDITIONED_RULE, CONDITIONED_UNITS, _Parity
 
 IDENTITY_TOL = 1e-12
 HARMONIC_REL_TOL = 1e-10
@@ -253,7 +253,10 @@ class FaceGradientParity(_FaceParity):
 class CRLaplacianParity(_FaceParity):
     id = "parity.cr_laplacian"
     title = "Crouzeix–Raviart Laplacian equals the reference"
-    equation = "L_e,impl = L_e,ref (canonical edges, PSD; Part I Eq. 10), relative norm ≤ 1e-12"
+    equation = ("L_e,impl = L_e,ref (canonical edges, PSD; Part I Eq. 10), per entry within "
+                "max(1e-12 × scale, 16 u κ_ij) (κ: conditioning of the cotangents)")
+    units = CONDITIONED_UNITS
+    tolerance_rule = CONDITIONED_RULE
     operators = ("cr_laplacian",)
     operator = "cr_laplacian"
 
