@@ -484,6 +484,8 @@ def test_parity_tolerance_follows_the_conditioning_of_the_elements():
         seeded = _seeded(igl, op, [well], 1e-9)
         r = _parity(check, case, seeded)
         assert r.status == "fail" and r.measured > 1e-10, (op, r.measured)
+        # the report locates the defect, not the needle's (larger, legitimate) rounding
+        assert sorted(r.details["worst"]["index"]) == sorted(well)
     # a needle entry beyond its rounding bound fails
     beta, _ = rounding_bounds("cotan_laplacian", case.V, case.F, 2.0 ** -53, len(case.V))
     L = igl.cotan_laplacian(case.V, case.F)

@@ -232,7 +232,7 @@ def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | No
         ax.set_title(f"{check} {ps}\n{', '.join(i for i, _ in per_impl)}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6)
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.88)
         path = outdir / f"study_{_safe(check)}{'_' + _safe(ps) if ps else ''}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
@@ -300,7 +300,7 @@ def _write_sphere_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], 
                      f"{', '.join(i for i, _ in per_impl)}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6)
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.13, right=0.97, bottom=0.15, top=0.88)
         path = outdir / f"convergence_sphere_{_safe(kind)}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)

@@ -118,9 +118,12 @@ def rounding_bounds(operator: str, V: np.ndarray, F: np.ndarray, u: float, n: in
     """``(beta, m)`` as (n, n) CSR matrices in the pattern of ``operator`` (``cotan_laplacian``
     or ``cr_laplacian``): the per-entry rounding bound ``c u Σ w κ`` and the entry magnitude
     ``Σ w |cot θ|`` (module docstring); ``u`` is the unit roundoff."""
+    return _bounds(operator, F, *corner_conditioning(V, F), u, n)
+
+
+def _bounds(operator, F, cot, kappa, u, n):
     import scipy.sparse as sp
 
-    cot, kappa = corner_conditioning(V, F)
     rows, cols, w = _corner_entries(operator, F)
     k4, c4 = np.tile(kappa.reshape(-1), 4), np.tile(np.abs(cot).reshape(-1), 4)
     beta = sp.csr_matrix((ROUNDING_SAFETY * u * w * k4, (rows, cols)), shape=(n, n))
@@ -133,11 +136,16 @@ def conditioned_difference(operator: str, A, B, V, F, tol: float, u: float) -> d
     ``max(tol s_ij, c u κ_ij)`` (module docstring). Returns ``measured`` (≤ ``tol`` passes) and
     the details: ``rel_frobenius``/``rel_max`` of the whole difference (the fixed-τ measures),
     ``n_within_rounding_bound`` (entries not counted), ``kappa_max``, ``rounding_tol_max``
-    (the largest ``c u κ_ij / s_ij``, the loosest relative tolerance an entry got)."""
+    (the largest ``c u κ_ij / s_ij``, the loosest relative tolerance an entry got) and
+    ``worst``: the counted entry with the largest local excess ``|E_ij| / s_ij`` (as mesh
+    elements, with its bound), i.e. where a defect is, not where rounding is largest."""
+    from ..adapters.registry import element
+
     D = (A - B).tocoo()
     nb = float(np.sqrt((B.data ** 2).sum()))
     mb = max_abs(B)
-    beta, m = rounding_bounds(operator, V, F, u, B.shape[0])
+    cot, kappa = corner_conditioning(V, F)
+    beta, m = _bounds(operator, F, cot, kappa, u, B.shape[0])
     diag = np.asarray(m.diagonal()).reshape(-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.sqrt(diag[D.row] * diag[D.col]) if D.nnz else np.zeros(0)
@@ -145,15 +153,21 @@ def conditioned_difference(operator: str, A, B, V, F, tol: float, u: float) -> d
         d = np.abs(D.data)
         relax = (b > tol * s) & (d <= b)
         e = np.where(relax, 0.0, d)
-        local = float(np.max(np.where(e > 0, e / s, 0.0))) if e.size else 0.0
-        if e.size and np.isnan(e).any():
-            local = math.inf
+        ratio = np.where(np.isnan(e), np.inf, np.where(e > 0, e / s, 0.0))
+        local = float(ratio.max()) if e.size else 0.0
         rb = beta.tocoo()
         srb = np.sqrt(diag[rb.row] * diag[rb.col])
         worst_tol = float(np.max(rb.data / srb)) if rb.nnz else 0.0
     fro_e = float(np.sqrt((e ** 2).sum())) / nb if nb else math.inf
     mx_e = float(e.max()) / mb if e.size and mb else (0.0 if not e.size else math.inf)
-    kappa = corner_conditioning(V, F)[1]
+    worst = {}
+    if e.size and local > 0:
+        k = int(np.argmax(ratio))
+        i, j = int(D.row[k]), int(D.col[k])
+        worst = {"worst": {"index": [i, j],
+                           "elements": [element(operator, 0, i), element(operator, 1, j)],
+                           "value": float(A[i, j]), "reference": float(B[i, j]),
+                           "rounding_bound": float(b[k])}}
     return {"measured": max(fro_e, mx_e, local),
             "rel_frobenius": float(np.sqrt((D.data ** 2).sum())) / nb if nb else math.inf,
             "rel_max": max_abs(D.tocsr()) / mb if mb else math.inf,
@@ -161,7 +175,7 @@ def conditioned_difference(operator: str, A, B, V, F, tol: float, u: float) -> d
             "n_within_rounding_bound": int(relax.sum()),
             "kappa_max": float(kappa.max()) if kappa.size else 0.0,
             "rounding_tol_max": worst_tol,
-            "rounding_safety": ROUNDING_SAFETY}
+            "rounding_safety": ROUNDING_SAFETY, **worst}
 
 
 def worst_entry(operator: str, A, B) -> dict:
@@ -225,8 +239,7 @@ class _Parity(Check):
                    f"{c['kappa_max']:.3g}) not counted" if n else "")
             return self.make(case.name, impl.name, params, measured=c.pop("measured"),
                              expected=0.0, tolerance=tol, comparison="le", message=msg,
-                             details={**c, "reference": ref.name,
-                                      **worst_entry(operator, A, B)})
+                             details={**c, "reference": ref.name})
         if operator == "angle_defect":
             d = A - B
             fro = float(np.linalg.norm(d)) / (2 * math.pi * math.sqrt(len(d)))
