@@ -109,3 +109,22 @@ def test_file_adapter_takes_names_and_shapes_from_the_registry():
                                           if o.evaluable}
     assert fa.expected_shape("vertex_designed_indices[n=2]", 10, 16, 24) == (16,)
     assert fa.expected_shape("dec_d1", 10, 16, 24) == (16, 24)
+
+
+def test_canonical_edges_equal_the_row_wise_unique():
+    """The int64-key deduplication gives the edges and order of np.unique(..., axis=0)."""
+    import numpy as np
+
+    from refimpl.families import icosphere, torus
+    from verification.adapters.registry import canonical_edges, n_edges
+    from verification.corpus import mean_edge_length
+
+    rng = np.random.default_rng(3)
+    for F in (np.asarray(icosphere(3).F), np.asarray(torus(1.0, 0.4, 12, 6).F),
+              rng.integers(0, 50, size=(200, 3)), np.array([[0, 1, 2]])):
+        pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
+        want = np.unique(pairs, axis=0)
+        got = canonical_edges(F)
+        assert got.dtype == np.int64 and np.array_equal(got, want) and n_edges(F) == len(want)
+    m = icosphere(2)
+    assert mean_edge_length(np.asarray(m.V), np.asarray(m.F)) == m.mean_edge_length

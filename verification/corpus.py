@@ -379,6 +379,8 @@ def mean_edge_length(V: np.ndarray, F: np.ndarray) -> float:
     """Mesh size h: mean length of the unique edges of F (same definition as refimpl's
     ``TriMesh.mean_edge_length``, recomputed here so convergence fits do not trust the code
     under test for their abscissa)."""
-    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    e = np.unique(e, axis=0)
-    return float(np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1).mean())
+    e = np.sort(np.asarray(F, dtype=np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    n = int(e.max()) + 1
+    key = np.unique(e[:, 0] * n + e[:, 1])  # one int64 key per edge: fast, same edges
+    i, j = key // n, key % n
+    return float(np.linalg.norm(V[j] - V[i], axis=1).mean())

@@ -248,6 +248,4 @@ class Implementation:
 
 def canonical_edges(F: np.ndarray) -> np.ndarray:
     """(nE, 2) canonical edges of ``F``: sorted pairs ``i < j``, lexicographic order."""
-    F = np.asarray(F, dtype=np.int64)
-    pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return np.unique(pairs, axis=0)
+    return registry.canonical_edges(F)

@@ -305,10 +305,23 @@ def element(operator: str, axis: int, index: int) -> str:
     return f"{_ELEMENT[sym]} {index}"
 
 
-def n_edges(F: np.ndarray) -> int:
+def canonical_edges(F: np.ndarray) -> np.ndarray:
+    """(nE, 2) canonical edges of ``F``: sorted pairs ``i < j``, lexicographic order.
+
+    Deduplicated through one int64 key ``i n + j`` per pair: the same edges in the same
+    order as a row-wise ``np.unique(..., axis=0)``, which sorts a structured view of the rows
+    and is several times slower (the suite calls this for every operator it validates)."""
     F = np.asarray(F, dtype=np.int64)
     pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return len(np.unique(pairs, axis=0))
+    if not pairs.size:
+        return pairs
+    n = int(pairs.max()) + 1
+    key = np.unique(pairs[:, 0] * n + pairs[:, 1])
+    return np.stack([key // n, key % n], axis=1)
+
+
+def n_edges(F: np.ndarray) -> int:
+    return len(canonical_edges(F))
 
 
 def validate(op: Operator, value, impl_name: str, nV: int, nF: int, nE: int | None,
