@@ -554,7 +554,8 @@ def test_conditioned_parity_bound_holds_against_exact_arithmetic():
         assert len(exact) >= 5
         for impl in impls:
             L = impl.cotan_laplacian(V, F).tocsr()
-            ratio = max(abs(L[i, j] - float(val)) / beta[i, j] for (i, j), (val, _) in exact.items())
+            ratio = max(abs(L[i, j] - float(val)) / beta[i, j]
+                        for (i, j), (val, _) in exact.items())
             assert ratio <= 1.0, (impl.name, h, ratio)
             if impl.name == "libigl":
                 worst_libigl.append(ratio)

@@ -177,8 +177,8 @@ def _safe(s: str) -> str:
 
 def write_plots(payload: dict, outdir: str | Path) -> tuple[list[Path], str | None]:
     """Sphere-spectrum plots (below) plus one log-log PNG per refinement study × variant, every
-    implementation overlaid: error against h per series, the least-squares fit, and a reference line of the
-    theoretical slope through the finest level."""
+    implementation overlaid: error against h per series, the least-squares fit, and a
+    reference line of the theoretical slope through the finest level."""
     files, note = _write_sphere_plots(payload, outdir)
     if note:
         return files, note
