@@ -158,10 +158,21 @@ def _sorted_halfedges(F: np.ndarray, vbits: int, method: str = "auto"):
 def canonical_edges(F: np.ndarray) -> np.ndarray:
     """(nE, 2) int64: the canonical edges of the faces ``F`` (any (nF, 3) index array): the
     distinct sorted vertex pairs ``(i, j)``, ``i < j``, in lexicographic order — the ``edges``
-    of :func:`edge_incidence`, for callers that hold only the faces."""
+    of :func:`edge_incidence`, for callers that hold only the faces.
+
+    Each sorted pair becomes one int64 key ``i·n + j`` (n = max index + 1, so keys order as
+    the pairs do lexicographically); ``np.unique`` of the keys is the row-wise
+    ``np.unique(pairs, axis=0)`` without its structured-view sort (several times slower; the
+    verification suite calls this for every operator output it validates)."""
     F = np.asarray(F, dtype=np.int64)
     pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-    return np.unique(pairs, axis=0)
+    if not pairs.size:
+        return pairs
+    n = int(pairs.max()) + 1
+    if n > 2**31:  # i·n + j would overflow int64
+        return np.unique(pairs, axis=0)
+    key = np.unique(pairs[:, 0] * n + pairs[:, 1])
+    return np.stack([key // n, key % n], axis=1)
 
 
 def edge_incidence(F: np.ndarray, n_vertices: int, *, fast: bool = True,

@@ -114,6 +114,23 @@ def test_package_layout_starter_and_notebooks(package):
 
 
 
+def test_clear_solutions_without_nbgrader_blanks_code_cells_only():
+    import nbformat
+
+    nb = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_markdown_cell("### BEGIN SOLUTION stays in prose"),
+        nbformat.v4.new_code_cell("x = 1\n### BEGIN SOLUTION\ny = 2 * x\n### END SOLUTION"),
+        nbformat.v4.new_code_cell("z = 3")])
+    out = B.clear_solutions(nb, use_nbgrader=False)
+    assert out is nb
+    assert [c.source for c in nb.cells] == [
+        "### BEGIN SOLUTION stays in prose",
+        "x = 1\n# YOUR CODE HERE\nraise NotImplementedError()", "z = 3"]
+    bad = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("### BEGIN SOLUTION\nx")])
+    with pytest.raises(B.MarkerError, match="cell 0:1"):
+        B.clear_solutions(bad, use_nbgrader=False)
+
+
 def _cells(nb):
     return [(c.cell_type, c.source) for c in nb.cells]
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from refimpl.topology import canonical_edges
+
 from .. import profile
 from ..errors import AdapterOutputError, UnsupportedOperator
 
@@ -315,8 +317,7 @@ def n_edges(F: np.ndarray) -> int:
     key = (F.shape, hashlib.blake2b(F.tobytes(), digest_size=16).digest())
     n = _N_EDGES.get(key)
     if n is None:
-        pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-        n = len(np.unique(pairs, axis=0))
+        n = len(canonical_edges(F))
         if len(_N_EDGES) >= 16:
             _N_EDGES.pop(next(iter(_N_EDGES)))
         _N_EDGES[key] = n
