@@ -51,7 +51,7 @@
 #
 # **Prerequisites.** Chapters 01–03.
 #
-# **Time.** Reading about 43 minutes (2661 words of prose at 120 words a minute and 626 lines
+# **Time.** Reading about 46 minutes (3046 words of prose at 120 words a minute and 624 lines
 # of code at 30 a minute); running it takes about 50 s without the mesh corpus and 75 s with
 # it, as a script or as a notebook (measured on a shared 2-core machine at load average 4–8).
 #
@@ -86,16 +86,24 @@ if DEMO:
     import scipy.sparse as sps
     import scipy.sparse.linalg as ssla
 
-    from refimpl import TriMesh, families, intrinsic, linalg
+    from refimpl import TriMesh, families, intrinsic, linalg, plotting
     from refimpl import edge as E
     from refimpl import face, vertex
     from refimpl._generated import p1 as _p1
     from refimpl.edge.derham import TRIANGLE_RULES
+    from refimpl.plotting import fitted_rate
     from refimpl.vertex import basis
 
     np.set_printoptions(precision=4, suppress=True)
     from refimpl.corpus import folder
 
+# %% [markdown]
+# The meshes shared by several sections: icospheres at the four levels of every fitted rate,
+# and one genus-2 surface; whether it is Delaunay decides which diagonal Hodge star
+# (Part II §3.1) it gets.
+
+# %%
+if DEMO:
     MESHES = folder()  # the mesh corpus, wherever refimpl.corpus finds each file
     FIG = Path(os.environ.get("REFIMPL_FIGURES", "figures"))
     T_START = time.perf_counter()
@@ -109,10 +117,12 @@ if DEMO:
     G2_STAR = "circumcentric" if G2_DELAUNAY else "barycentric"  # a ⋆1 that is positive on it
     print(f"genus-2 mesh of sections 1, 3, 5: {G2_NAME} {EIGHT}, Delaunay: {G2_DELAUNAY}")
 
-    def rate(h, err):
-        """Least-squares slope of log(err) against log(h): the observed order."""
-        return float(np.polyfit(np.log(np.asarray(h)), np.log(np.asarray(err)), 1)[0])
+# %% [markdown]
+# Bookkeeping, not mathematics: each measuring cell records the claim of the notes it tests for
+# the table of section 7, which is shown as Markdown in the book; timings are best of a few runs.
 
+# %%
+if DEMO:
     CLAIMS = []  # (representation, pro/con, the notes' claim in our words, where, measured, holds)
 
     def claim(rep, kind, text, where, measured, holds):
@@ -129,6 +139,15 @@ if DEMO:
         except ImportError:  # pragma: no cover
             pass
         print(md)
+
+    def best_of(fn, repeat=3):
+        """(shortest wall time of `repeat` calls of fn, the last result)."""
+        times, out = [], None
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        return min(times), out
 
 # %% [markdown]
 # ## 1. Degrees of freedom and storage
@@ -309,6 +328,20 @@ if DEMO:
     def smooth_field(X):
         return grad_f(X) + rot_grad_g(X)
 
+    def face_sample(m):
+        """The face representation of smooth_field: its value at each centroid, projected to the
+        face plane, (|F|, 3)."""
+        N = np.asarray(m.face_normals)
+        uf = smooth_field(np.asarray(m.V)[np.asarray(m.F)].mean(axis=1))
+        uf -= np.einsum("ij,ij->i", uf, N)[:, None] * N
+        return uf
+
+# %% [markdown]
+# The hinge comparison of Part I §6 (Fig. 4) needs two pieces: Gauss points on every interior
+# edge, located from each of its two faces, and the area-weighted sizes of the two jump components.
+
+# %%
+if DEMO:
     GL_X, GL_W = np.polynomial.legendre.leggauss(3)
     GL_X, GL_W = (GL_X + 1) / 2, GL_W / 2
 
@@ -340,13 +373,17 @@ if DEMO:
         a_e = np.asarray(m.face_areas)[np.asarray(m.edge_faces)[e]].sum(axis=1) / 3
         return np.sqrt(np.sum(a_e * w * tj**2)), np.sqrt(np.sum(a_e * w * nj**2))
 
+# %% [markdown]
+# The measurement: the field sampled into the three representations on icospheres 1–4, each
+# reconstruction compared across every interior edge, with rates fitted against h.
+
+# %%
+if DEMO:
     cont = []
     for L in LEVELS:
         m = SPHERES[L]
         ((f0, b0), (f1, b1)), e, w = edge_samples(m)
-        N = np.asarray(m.face_normals)
-        uf = smooth_field(np.asarray(m.V)[np.asarray(m.F)].mean(axis=1))
-        uf -= np.einsum("ij,ij->i", uf, N)[:, None] * N
+        uf = face_sample(m)
         jf = jump_sizes(m, uf[f0], uf[f1], f0, f1, e, w)
         c = E.de_rham(m, smooth_field, points=2)
         je = jump_sizes(m, E.whitney(m, c, f0, b0), E.whitney(m, c, f1, b1), f0, f1, e, w)
@@ -367,11 +404,9 @@ if DEMO:
     print("  h        face tang.  face norm.  edge tang.  edge norm.  vert tang.  vert norm.  vert (connection)")
     for row in cont:
         print("  " + "  ".join(f"{v:.3e}" for v in (row[0], *(row[1:7] / u_norm), row[7])))
-    R_CONT = {k: rate(cont[:, 0], cont[:, i]) for k, i in
+    R_CONT = {k: fitted_rate(cont[:, 0], cont[:, i]) for k, i in
               (("face_t", 1), ("face_n", 2), ("edge_n", 4), ("vert_t", 5), ("vert_n", 6))}
     print("fitted rates:", {k: round(v, 3) for k, v in R_CONT.items()})
-    from refimpl import plotting
-
     plotting.convergence_plot(cont[:, 0], {"face, tangential jump": (cont[:, 1] / u_norm, 1),
                                            "face, normal jump": (cont[:, 2] / u_norm, 1),
                                            "edge, normal jump": (cont[:, 4] / u_norm, 1),
@@ -425,16 +460,14 @@ if DEMO:
         vc = F.ravel()
         bc = np.zeros((3 * m.n_faces, 3))
         bc[np.arange(3 * m.n_faces), np.tile(np.arange(3), m.n_faces)] = 1.0
-        N = np.asarray(m.face_normals)
-        uf = smooth_field(np.asarray(m.V)[F].mean(axis=1))
-        uf -= np.einsum("ij,ij->i", uf, N)[:, None] * N
+        uf = face_sample(m)
         c = E.de_rham(m, smooth_field, points=2)
         uv = vertex.world_to_vertex(m, smooth_field(np.asarray(m.V)))
         spread.append((m.mean_edge_length, vertex_spread(m, uf[fc], vc),
                        vertex_spread(m, E.whitney(m, c, fc, bc), vc),
                        vertex_spread(m, basis.face_to_world(m, fc, basis.evaluate(m, uv, 1, fc, bc)), vc)))
     spread = np.array(spread)
-    R_SPREAD = [rate(spread[:, 0], spread[:, k]) for k in (1, 2, 3)]
+    R_SPREAD = [fitted_rate(spread[:, 0], spread[:, k]) for k in (1, 2, 3)]
     print("  h        face      edge      vertex   (spread of the corner values at vertices / ‖u‖)")
     for row in spread:
         print("  " + "  ".join(f"{x:.2e}" for x in (row[0], *(row[1:] / u_norm))))
@@ -492,10 +525,8 @@ if DEMO:
     hodge_rows = []
     for L in LEVELS:
         m = SPHERES[L]
-        N = np.asarray(m.face_normals)
         a = np.asarray(m.face_areas)
-        uf = smooth_field(np.asarray(m.V)[np.asarray(m.F)].mean(axis=1))
-        uf -= np.einsum("ij,ij->i", uf, N)[:, None] * N
+        uf = face_sample(m)
         dF = face.hodge_decomposition(m, uf)
         ipf = lambda x, y: float(np.sum(a * np.einsum("fi,fi->f", x, y)))  # noqa: E731 - Eq. 7
         orth_f = max(abs(ipf(dF.gradient, dF.rotated_gradient)), abs(ipf(dF.gradient, dF.harmonic)),
@@ -515,7 +546,7 @@ if DEMO:
                            l2_error(m, lambda f, b: E.whitney(m, dE.exact, f, b), grad_f),
                            orth_f, orth_e))
     hodge_rows = np.array(hodge_rows)
-    R_HODGE = (rate(hodge_rows[:, 0], hodge_rows[:, 1]), rate(hodge_rows[:, 0], hodge_rows[:, 2]))
+    R_HODGE = (fitted_rate(hodge_rows[:, 0], hodge_rows[:, 1]), fitted_rate(hodge_rows[:, 0], hodge_rows[:, 2]))
     print("  h         ‖∇f_face − ∇f‖  ‖dα_edge − ∇f‖  orthogonality face  orthogonality edge")
     for row in hodge_rows:
         print("  " + "  ".join(f"{v:.3e}" for v in row))
@@ -577,6 +608,12 @@ if DEMO:
         wv = smallest_eigs(4 * Adz, Mv, k_vert)
         return wf, we, wv, bochner
 
+# %% [markdown]
+# On the shared genus-2 mesh, face (Eq. 15) and edge (Eq. 17) must show exactly 2g = 4 zero
+# eigenvalues, the vertex ∂-energy two complex ones far below the rest but not zero.
+
+# %%
+if DEMO:
     wf8, we8, wv8, b8 = harmonic_counts(EIGHT, 6, 4, G2_STAR)
     gap_f, gap_e = wf8[4], we8[4]
     print(f"{G2_NAME} (genus 2), smallest eigenvalues:")
@@ -599,13 +636,19 @@ if DEMO:
               f"-> {wv8[1] / wv8[2]:.3f} on {G2_NAME}")
         assert wv8[1] < 0.2 * wv8[2] and wv8[1] / wv8[2] < wv_coarse[1] / wv_coarse[2]
 
+# %% [markdown]
+# Tori of revolution at four resolutions (2g = 2) give the rate at which the vertex field's
+# near-harmonic pair approaches zero, while the face and edge zeros stay exact.
+
+# %%
+if DEMO:
     tor = []
     for nm in (16, 32, 64, 128):
         m = families.torus(1.0, 0.4, nm, nm // 2)
         wf, we, wv, _ = harmonic_counts(m, 3, 2)
         tor.append((m.mean_edge_length, *wf, *we, *wv))
     tor = np.array(tor)
-    R_TORUS = rate(tor[:, 0], tor[:, 7])
+    R_TORUS = fitted_rate(tor[:, 0], tor[:, 7])
     print("\ntori (R, r) = (1, 0.4):  h, face λ1..3, edge λ1..3, vertex 4A_∂ λ1..2")
     for row in tor:
         print("  " + "  ".join(f"{v:+.2e}" for v in row))
@@ -661,6 +704,12 @@ if DEMO:
         rng = np.random.default_rng(seed)
         return TriMesh(m.V + a * m.mean_edge_length * rng.standard_normal(m.V.shape), m.F)
 
+# %% [markdown]
+# The collocated "harmonic" dimension, 2·(|V| − rank B), on closed meshes of genus 0, 1 and 2,
+# to set beside the budget counted in section 1.
+
+# %%
+if DEMO:
     coll = []
     for name, m in (("delaunay sphere", families.delaunay_sphere(300, seed=1)),
                     ("jittered torus", jittered(families.torus(1.0, 0.4, 16, 8))),
@@ -674,6 +723,12 @@ if DEMO:
               f" (2g = {2 * m.genus}); next singular value of B / largest: {s[rank_b - 1] / s[0]:.1e}")
     assert all(d == 2 for _, _, d in coll)  # the counting budget of section 1, not 2g
 
+# %% [markdown]
+# Orthogonality of the collocated split on Delaunay spheres of three sizes: the largest principal
+# cosine between gradients and rotated gradients, and the cosine of one smooth pair.
+
+# %%
+if DEMO:
     cosines = []
     for npts in (200, 400, 800):
         m = families.delaunay_sphere(npts, seed=3)
@@ -745,7 +800,7 @@ if DEMO:
     spec = np.array(spec)
     names = ["face l=1", "face l=2", "edge l=1", "edge l=2", "vertex ∇*∇ l=1", "vertex ∇*∇ l=2",
              "vertex 4A_∂ l=1", "vertex 4A_∂ l=2"]
-    R_SPEC = {n_: rate(spec[:, 0], spec[:, i + 1]) for i, n_ in enumerate(names)}
+    R_SPEC = {n_: fitted_rate(spec[:, 0], spec[:, i + 1]) for i, n_ in enumerate(names)}
     print("relative eigenvalue errors (largest in the cluster):")
     print("  level  h       " + "  ".join(f"{n_:>15s}" for n_ in names))
     for L, row in zip(LEVELS, spec):
@@ -790,21 +845,13 @@ if DEMO:
 
 # %%
 if DEMO:
-    def best_of(fn, repeat=3):
-        times, out = [], None
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            out = fn()
-            times.append(time.perf_counter() - t0)
-        return min(times), out
-
     N_SYM = 4
     lam = []
     for L in (2, 3, 4, 5):  # the face energy is pre-asymptotic (not monotone) on icosphere(1)
         m = SPHERES[L] if L in SPHERES else families.icosphere(L)
         lam.append((m.mean_edge_length, face.smoothest_field(m, N_SYM)[1], vertex.smoothest_field(m, N_SYM)[1]))
     lam = np.array(lam)
-    R_SMOOTH = (rate(lam[:, 0], np.abs(lam[:, 1] - N_SYM)), rate(lam[:, 0], np.abs(lam[:, 2] - N_SYM)))
+    R_SMOOTH = (fitted_rate(lam[:, 0], np.abs(lam[:, 1] - N_SYM)), fitted_rate(lam[:, 0], np.abs(lam[:, 2] - N_SYM)))
     print("icospheres: h, λ face, λ vertex (theory 4):")
     for row in lam:
         print(f"  {row[0]:.4f}  {row[1]:.6f}  {row[2]:.6f}")
@@ -814,6 +861,12 @@ if DEMO:
                               ylabel="|λ − 4|")
     assert R_SMOOTH[0] > 1.8 and R_SMOOTH[1] > 1.8
 
+# %% [markdown]
+# On the genus-2 mesh both smoothest fields are computed and timed, and their singularities are
+# checked against Poincaré–Hopf (index sum χ) and against each other, place by place.
+
+# %%
+if DEMO:
     def face_smoothest(m):
         """face.smoothest_field, or on a non-Delaunay mesh (the generated stand-in for eight.off)
         the same field computed on its intrinsic Delaunay triangulation, read back as unit vectors."""
@@ -850,6 +903,12 @@ if DEMO:
     assert Counter(sing_f.values()) == Counter(sing_v.values()) and dist.max() < m.mean_edge_length
     assert abs(l_face - l_vert) < 0.05 * l_vert
 
+# %% [markdown]
+# On a mesh with non-Delaunay edges the face energy's dual-edge weights do not exist, so it must
+# refuse, while the vertex eigenproblem still runs.
+
+# %%
+if DEMO:
     if HAVE_SPOT:
         ND_NAME, spot = "spot.obj", TriMesh.from_file(MESHES / "spot.obj")
     else:
@@ -883,8 +942,6 @@ if DEMO:
 
 # %%
 if DEMO:
-    from refimpl import plotting
-
     marks_f = (cf, np.array([float(x) for x in sing_f.values()]))
     marks_v = (cv, np.array([float(x) for x in sing_v.values()]))
     d_vert = vertex.vertex_to_world(EIGHT, np.exp(1j * np.angle(u_vert) / N_SYM))
