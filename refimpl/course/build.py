@@ -31,6 +31,7 @@ import re
 import sys
 from pathlib import Path
 
+from . import solutions
 from .catalog import EXERCISES, by_chapter
 
 BEGIN = "### BEGIN SOLUTION"
@@ -67,8 +68,6 @@ def strip_solutions(text: str, where: str = "<text>") -> str:
 
 
 def starter_module() -> str:
-    from . import solutions
-
     src = Path(solutions.__file__).read_text(encoding="utf-8")
     text = strip_solutions(src, "refimpl/course/solutions.py")
     return text.replace('"""Course exercises: the reference solutions (the teacher\'s master copy).',
