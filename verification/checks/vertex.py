@@ -59,13 +59,8 @@ class VertexGaussBonnet(Check):
                          details={"chi": chi})
 
 
-class VertexHermitian(Check):
-    """A = Aᴴ and M = Mᴴ, max|X − Xᴴ| / max|X| ≤ 8ε (both triangles from the same face
-    contributions, conjugated)."""
-
-    id = "vertex.hermitian"
-    title = "Vertex Bochner Laplacian and mass are Hermitian"
-    equation = "A_ij = conj(A_ji), M_ij = conj(M_ji) (Part III §3.2 Eq. 26, §4.3)"
+class _LaplacianAndMass(Check):
+    """A check of the pair (Bochner Laplacian, mass) at each symmetry order n."""
 
     def variants(self):
         return _n_variants()
@@ -73,6 +68,16 @@ class VertexHermitian(Check):
     def required(self, params):
         n = params["n"]
         return (f"vertex_connection_laplacian[n={n}]", f"vertex_mass_matrix[n={n}]")
+
+
+class VertexHermitian(_LaplacianAndMass):
+    """A = Aᴴ and M = Mᴴ, max|X − Xᴴ| / max|X| ≤ 8ε (both triangles from the same face
+    contributions, conjugated)."""
+
+    id = "vertex.hermitian"
+    title = "Vertex Bochner Laplacian and mass are Hermitian"
+    equation = "A_ij = conj(A_ji), M_ij = conj(M_ji) (Part III §3.2 Eq. 26, §4.3)"
+
 
     def run(self, ctx, case, impl, params):
         A, M = (ctx.op(impl, op) for op in self.required(params))
@@ -93,7 +98,7 @@ def _smallest(A, M, k=1):
     return np.sort(w.real)
 
 
-class VertexPSD(Check):
+class VertexPSD(_LaplacianAndMass):
     """The smallest generalized eigenvalue of A u = λ M u is ≥ 0: measured λ_min·(area scale)
     ≥ −1e-9 (a sign error in the cross terms of ∇Ψ makes A indefinite at O(1))."""
 
@@ -101,12 +106,6 @@ class VertexPSD(Check):
     title = "Vertex Bochner Laplacian is positive semi-definite"
     equation = "uᴴ A u = ∫|∇u|² ≥ 0 (Eq. 26)"
 
-    def variants(self):
-        return _n_variants()
-
-    def required(self, params):
-        n = params["n"]
-        return (f"vertex_connection_laplacian[n={n}]", f"vertex_mass_matrix[n={n}]")
 
     def run(self, ctx, case, impl, params):
         A, M = (ctx.op(impl, op) for op in self.required(params))
