@@ -11,9 +11,11 @@ refimpl), so a test that wants "every closed shared mesh" cannot silently forget
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 
 import numpy as np
+import pytest
 
 from refimpl import TriMesh, corpus, families
 from verification.corpus import SHARED_MESHES, Topology
@@ -27,8 +29,27 @@ CLOSED_SHARED: dict[str, Topology] = {
     name: m.expected for name, m in SHARED_MESHES.items()
     if m.expected.boundary_loops == 0 and m.expected.components == 1 and not m.load_options}
 
+# Where the corpus must be present (CI, which has ../shared beside the clone), a missing mesh
+# fails the test; elsewhere (a user's clone, a library author's CI) it skips, naming the remedy.
+CORPUS_REQUIRED = os.environ.get("REFIMPL_CORPUS_REQUIRED", "") not in ("", "0")
+
+
+def corpus_unavailable(what: str):
+    """Skip the calling test (fail it under ``REFIMPL_CORPUS_REQUIRED=1``): ``what`` says which
+    corpus mesh is missing."""
+    where = ", ".join(map(str, corpus.search_path()))
+    msg = (f"{what} (searched {where}); "
+           "`python -m refimpl.corpus fetch` gets the public meshes, or set "
+           "REFIMPL_SHARED_MESHES")
+    if CORPUS_REQUIRED:
+        pytest.fail(msg + " [REFIMPL_CORPUS_REQUIRED is set]", pytrace=False)
+    pytest.skip(msg)
+
+
 def load_shared(name: str) -> TriMesh:
     """A shared corpus mesh, loaded with the load options the manifest gives it."""
+    if corpus.find(name) is None:
+        corpus_unavailable(f"corpus mesh {name} not found")
     return TriMesh.from_file(corpus.folder() / name, **SHARED_MESHES[name].load_options)
 
 

@@ -14,13 +14,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import pytest
 
 from refimpl import corpus  # noqa: E402
+from _zoo import corpus_unavailable  # noqa: E402
 
 SHARED_MESHES = corpus.directory() or corpus.search_path()[0]
 
 
 @pytest.fixture(scope="session")
 def shared_meshes() -> Path:
-    assert SHARED_MESHES.is_dir(), (
-        f"mesh corpus not found in {', '.join(map(str, corpus.search_path()))}; set "
-        "REFIMPL_SHARED_MESHES or run `python -m refimpl.corpus fetch`")
+    """The corpus folder; without a corpus the test is skipped (failed under
+    ``REFIMPL_CORPUS_REQUIRED=1``, as in ``.ci/run``)."""
+    if corpus.directory() is None:
+        corpus_unavailable("no mesh corpus found")
     return SHARED_MESHES
