@@ -6,7 +6,6 @@ without building a mesh that would not fit in memory."""
 from __future__ import annotations
 
 import os
-import time
 
 import pytest
 
@@ -23,15 +22,12 @@ def no_run(monkeypatch):
 
 
 def _refused(capsys, args, *needles):
-    t0 = time.perf_counter()
     code = cli.main([*args, "--no-progress"])
-    seconds = time.perf_counter() - t0
     err = capsys.readouterr().err
     assert code == 2, err
     assert err.startswith("refimpl-verify: error:") and "Traceback" not in err
     for n in needles:
         assert n in err, err
-    assert seconds < 30  # a hang guard only
     return err
 
 

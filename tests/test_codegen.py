@@ -193,6 +193,7 @@ def test_publish_without_output_dir_writes_nothing(monkeypatch, tmp_path):
     res = emit.publish("mod", [emit.Kernel("k", p, (emit.ArrayInput("Q", p, "q"),), "d")],
                        chapter="c", cell="c", doc="d")
     assert not res.written and res.up_to_date is False and list(tmp_path.iterdir()) == []
+    assert isinstance(res, emit.PublishResult) and res.module == "mod" and "def k(" in res.text
 
 
 # ---- regen's rules, on synthetic chapter outputs ------------------------------------------

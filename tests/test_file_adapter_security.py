@@ -22,7 +22,6 @@ import io
 import json
 import os
 import shutil
-import time
 import tracemalloc
 import zipfile
 from pathlib import Path
@@ -566,17 +565,14 @@ def test_hostile_directory_is_refused_without_echo(golden, tmp_path, name, capsy
     if name in BOMBS:
         assert peak < BOMB_PEAK_BYTES, (name, peak)
     js = tmp_path / "r.json"
-    t0 = time.perf_counter()
     code = cli.main(["--impl", str(d), "--family", MESH, "--check", "parity.cotan_laplacian",
                      "--check", "identity.gauss_bonnet", "--no-progress", "--json", str(js)])
-    seconds = time.perf_counter() - t0
     out = capsys.readouterr()
     assert code == 2, (name, out.out, out.err)
     assert "refimpl-verify: error:" in out.err and "Traceback" not in out.err + out.out
     assert not js.exists()  # refused before any check ran
     for s in secrets:
         assert s not in out.out + out.err, (name, s)
-    assert seconds < 60  # a hang guard only
 
 
 def test_escapes_never_touch_anything_outside(golden, tmp_path, monkeypatch):

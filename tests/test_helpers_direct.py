@@ -282,17 +282,6 @@ def test_codegen_only_reads_its_environment_variable(monkeypatch):
     assert emit.codegen_only() is True
 
 
-def test_publish_returns_its_record(monkeypatch, tmp_path):
-    import sympy as sp
-
-    monkeypatch.delenv(emit.GENERATED_DIR_ENV, raising=False)
-    monkeypatch.setattr(emit, "CHECKED_IN_DIR", tmp_path)
-    p = sp.Symbol("p")
-    res = emit.publish("mod", [emit.Kernel("k", p, (emit.ArrayInput("Q", p, "q"),), "d")],
-                       chapter="c", cell="c", doc="d")
-    assert isinstance(res, emit.PublishResult) and res.module == "mod" and "def k(" in res.text
-
-
 def test_course_student_notebook_and_readme():
     """The student notebook of a chapter keeps its cells but no solution markers; the README
     lists every exercise of the catalogue with its points."""

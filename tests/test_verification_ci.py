@@ -365,7 +365,6 @@ def test_a_users_open_mesh_gets_no_false_failure(tmp_path):
 
 def test_exact_arithmetic_check_counts_digits_lost_on_a_needle_triangle():
     import numpy as np
-    import scipy.sparse as sp
 
     from verification.adapters import create
     from verification.adapters.base import Implementation
@@ -380,18 +379,13 @@ def test_exact_arithmetic_check_counts_digits_lost_on_a_needle_triangle():
         provides = frozenset({"cotan_laplacian"})
 
         def cotan_laplacian(self, V, F):
-            P, I, J, W = V[F], [], [], []
+            P, w = V[F], []
             for c in range(3):  # the three corners, vectorized over faces
                 a, b = P[:, (c + 1) % 3] - P[:, c], P[:, (c + 2) % 3] - P[:, c]
                 cs = np.einsum("fi,fi->f", a, b) / (np.linalg.norm(a, axis=1)
                                                     * np.linalg.norm(b, axis=1))
-                w = 0.5 / np.tan(np.arccos(cs))
-                i, j = F[:, (c + 1) % 3], F[:, (c + 2) % 3]
-                I += [i, j, i, j]
-                J += [j, i, i, j]
-                W += [-w, -w, w, w]
-            return sp.csr_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))),
-                                 shape=(len(V),) * 2)
+                w.append(0.5 / np.tan(np.arccos(cs)))
+            return _laplacian_from_corner_weights(F, len(V), w)
 
     # a square fan whose centre sits 1e-6 above the bottom edge: a 179.9998° corner
     V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 1e-6, 0]], float)
@@ -409,6 +403,23 @@ def test_exact_arithmetic_check_counts_digits_lost_on_a_needle_triangle():
     # the worst entry is an edge of the needle face (0, 1, 4)
     assert set(out["acos"].details["worst"]["elements"]) <= {"vertex 0", "vertex 1", "vertex 4"}
     assert "exact.cotan_laplacian" not in {c.id for c in DEFAULT_CHECKS}  # opt-in
+
+
+def _laplacian_from_corner_weights(F, n, w):
+    """The PSD cotan Laplacian assembled from ``w[c]`` = ½ cot of corner c of each face (the
+    weight of the edge opposite it): the triplet assembly of Eq. 11 that the third-party
+    implementations below share; they differ only in how they compute the cotangents."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    I, J, W = [], [], []
+    for c in range(3):  # the three corners, vectorized over faces
+        i, j = F[:, (c + 1) % 3], F[:, (c + 2) % 3]
+        I += [i, j, i, j]
+        J += [j, i, i, j]
+        W += [-w[c], -w[c], w[c], w[c]]
+    return sp.csr_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))),
+                         shape=(n, n))
 
 
 def _needle(h):
@@ -512,7 +523,6 @@ def test_conditioned_parity_bound_holds_against_exact_arithmetic():
     for refimpl, libigl and a cotangent through lengths and naive Heron, and is within two
     orders of magnitude of libigl's actual error (not vacuous)."""
     import numpy as np
-    import scipy.sparse as sp
 
     from verification.adapters import create
     from verification.adapters.base import Implementation
@@ -530,15 +540,9 @@ def test_conditioned_parity_bound_holds_against_exact_arithmetic():
                           for k in range(3)], axis=1)
             s = l.sum(axis=1) / 2
             area = np.sqrt(s * (s - l[:, 0]) * (s - l[:, 1]) * (s - l[:, 2]))
-            I, J, W = [], [], []
-            for c in range(3):  # the three corners, vectorized over faces
-                w = (l[:, (c + 1) % 3] ** 2 + l[:, (c + 2) % 3] ** 2 - l[:, c] ** 2) / (8 * area)
-                i, j = F[:, (c + 1) % 3], F[:, (c + 2) % 3]
-                I += [i, j, i, j]
-                J += [j, i, i, j]
-                W += [-w, -w, w, w]
-            return sp.csr_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))),
-                                 shape=(len(V),) * 2)
+            w = [(l[:, (c + 1) % 3] ** 2 + l[:, (c + 2) % 3] ** 2 - l[:, c] ** 2) / (8 * area)
+                 for c in range(3)]  # the three corners, vectorized over faces
+            return _laplacian_from_corner_weights(F, len(V), w)
 
     impls = [create("refimpl"), Heron()]
     try:
