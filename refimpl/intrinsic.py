@@ -143,12 +143,10 @@ def is_delaunay(mesh, *, rtol: float = DELAUNAY_RTOL) -> np.ndarray:
     """(nE,) bool: True where the interior edge is locally Delaunay to rounding,
     ``cot α + cot β ≥ −rtol · (σ_f + σ_g)`` (:data:`DELAUNAY_RTOL`); boundary edges are True
     (never flipped)."""
-    fe = np.asarray(mesh.face_edges)
-    cot = np.asarray(mesh.cotangents).ravel()
-    s = np.bincount(fe.ravel(), weights=cot, minlength=mesh.n_edges)
+    fe = np.asarray(mesh.face_edges).ravel()
     sig = np.repeat(cot_rounding_scale(_corner_lengths(mesh)), 3)
-    scale = np.bincount(fe.ravel(), weights=sig, minlength=mesh.n_edges)
-    return (s >= -rtol * scale) | np.asarray(mesh.is_boundary_edge)
+    scale = np.bincount(fe, weights=sig, minlength=mesh.n_edges)
+    return (delaunay_defect(mesh) >= -rtol * scale) | np.asarray(mesh.is_boundary_edge)
 
 
 def _half_edge_twins(mesh) -> np.ndarray:
@@ -378,7 +376,6 @@ def locate(record: FlipRecord, faces, bary, angle=None):
         kg = np.argmax((gv != ij[:, :1]) & (gv != ij[:, 1:]), axis=1)
         k1, k2 = (kf + 1) % 3, (kf + 2) % 3
         m1, m2 = (kg + 1) % 3, (kg + 2) % 3
-        c, i, j, d = fv[ar, kf], fv[ar, k1], fv[ar, k2], gv[ar, kg]
         e = lb[ar, 0, kf]
         jc, ci = lb[ar, 0, k1], lb[ar, 0, k2]
         id_, dj = lb[ar, 1, m1], lb[ar, 1, m2]

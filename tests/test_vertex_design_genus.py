@@ -290,7 +290,7 @@ def test_lattice_choice_small_and_large_k():
     """k ≤ 8: the exact minimizer over the 3^k neighbours of the rounded point (brute force
     here over a wider 5^k box for k = 3); k > 8: coordinate descent ends where no single ±1
     step lowers the cost."""
-    from refimpl.vertex.design import _closest_lattice
+    from refimpl.cycles import closest_lattice as _closest_lattice
 
     rng = np.random.default_rng(7)
     for k in (3, 10):

@@ -94,7 +94,6 @@ from ..cycles import (IndexSumError, TrivialConnection, UnrepresentableSingulari
                       face_edge_incidence, index_fraction, least_norm_adjustment,
                       parse_singularities, tree_cycles, tree_transport)
 from ..cycles import SingularityError as SingularitySpecError
-from ..cycles import closest_lattice as _closest_lattice  # noqa: F401  (the tests' name)
 from ..geometry import corner_positions, wrap_angle
 from .basis import derivative_parts
 from .connection import edge_transport, face_curvature
@@ -201,22 +200,23 @@ def trivial_connection(mesh, singularities, n: int = 1, *, generators: bool = Tr
     idx, fr, _ = _parse(mesh, n, singularities)
     b = 2 * np.pi * n * idx - n * face_curvature(mesh)
     d1 = face_edge_incidence(mesh)
+    # Poincaré–Hopf on every closed component, in exact integers n·index against the
+    # topological χ (the same test as the face design's, refimpl.face.trivial._parse)
     comp = np.asarray(mesh.face_components)
-    closed = np.ones(comp.max() + 1, dtype=bool)
-    bfaces = np.asarray(mesh.edge_faces)[np.asarray(mesh.is_boundary_edge)].ravel()
-    closed[comp[bfaces[bfaces >= 0]]] = False
-    pins = []
-    for c in np.flatnonzero(closed):  # one iteration per connected component
-        faces_c = np.flatnonzero(comp == c)
-        total = b[faces_c].sum()
-        if abs(total) > 1e-8 * max(1.0, np.abs(b[faces_c]).sum()):
-            chi = int(np.rint(face_curvature(mesh)[faces_c].sum() / (2 * np.pi)))
-            tot = sum((q for f, q in fr.items() if comp[f] == c), Fraction(0))
-            raise IndexSumError(f"singularity indices on closed component {c} sum to {tot}, "
-                                f"but Poincaré–Hopf requires χ = {chi}", tot, chi,
-                                component=int(c), faces=[f for f in fr if comp[f] == c])
-        pins.append(faces_c[0])
-    rows = np.setdiff1d(np.arange(mesh.n_faces), pins)
+    closed = np.asarray(mesh.component_boundary_loops) == 0
+    chi = np.asarray(mesh.component_euler_characteristic)
+    kn = np.zeros(mesh.n_faces, dtype=np.int64)
+    kn[list(fr)] = [int(q * n) for q in fr.values()]  # the prescribed faces only
+    sums = np.bincount(comp, weights=kn, minlength=len(closed)).round().astype(np.int64)
+    bad = np.flatnonzero(closed & (sums != n * chi))
+    if len(bad):
+        c = int(bad[0])
+        tot = Fraction(int(sums[c]), n)
+        raise IndexSumError(f"singularity indices on closed component {c} sum to {tot}, "
+                            f"but Poincaré–Hopf requires χ = {int(chi[c])}", tot, int(chi[c]),
+                            component=c, faces=[f for f in fr if comp[f] == c])
+    _, first_face = np.unique(comp, return_index=True)  # one pinned face per closed component
+    rows = np.setdiff1d(np.arange(mesh.n_faces), first_face[closed])
     D = d1[rows]
     gens = homology_generators(mesh)
     Z = gens.cycles

@@ -59,6 +59,8 @@ import math
 
 import numpy as np
 
+from refimpl.topology import edge_incidence
+
 from ..adapters.base import MASS_KINDS, mass_key
 from ..profile import parity_tol_explicit
 from .base import Check, Context, Result, eps, max_abs, parity_tol
@@ -103,9 +105,8 @@ def _corner_entries(operator: str, F: np.ndarray):
         i, j = np.roll(F, -1, axis=1), np.roll(F, -2, axis=1)  # F[k+1], F[k+2]
         w = 0.5
     elif operator == "cr_laplacian":
-        pairs = np.sort(F[:, [1, 2, 2, 0, 0, 1]].reshape(-1, 2), axis=1)
-        _, inv = np.unique(pairs, axis=0, return_inverse=True)
-        fe = inv.reshape(-1, 3)  # canonical edge of local edge k (opposite corner k)
+        # canonical edge of local edge k (opposite corner k)
+        fe = np.asarray(edge_incidence(F, int(F.max()) + 1).face_edges)
         i, j = np.roll(fe, -1, axis=1), np.roll(fe, -2, axis=1)  # the edges at corner k
         w = 2.0
     else:
